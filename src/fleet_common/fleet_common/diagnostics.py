@@ -1,0 +1,64 @@
+"""Counting rejected inputs and reporting health on /diagnostics."""
+from __future__ import annotations
+
+from collections import Counter
+from typing import Dict, Iterable, Optional, Tuple
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+
+OK, WARN, ERROR, STALE = (DiagnosticStatus.OK, DiagnosticStatus.WARN,
+                          DiagnosticStatus.ERROR, DiagnosticStatus.STALE)
+
+
+class RejectionCounter:
+    """Per-topic counts of rejected messages plus the last reason, with a throttled log."""
+
+    def __init__(self, logger, throttle_s: float = 2.0):
+        self._logger = logger
+        self._throttle_s = throttle_s
+        self.counts: Counter = Counter()
+        self.last_reason: Dict[str, str] = {}
+
+    def reject(self, topic: str, reason: str) -> None:
+        self.counts[topic] += 1
+        self.last_reason[topic] = reason
+        # rclpy throttles per call site; one site per counter keeps the log readable.
+        self._logger.warning(f'rejected message on {topic}: {reason} '
+                             f'({self.counts[topic]} rejected on this topic)',
+                             throttle_duration_sec=self._throttle_s)
+
+    @property
+    def total(self) -> int:
+        return sum(self.counts.values())
+
+    def key_values(self) -> Iterable[Tuple[str, str]]:
+        yield 'rejected_total', str(self.total)
+        for topic in sorted(self.counts):
+            yield f'rejected {topic}', str(self.counts[topic])
+            yield f'last rejection {topic}', self.last_reason[topic]
+
+
+def make_status(name: str, hardware_id: str, level, message: str,
+                values: Iterable[Tuple[str, object]] = ()) -> DiagnosticStatus:
+    status = DiagnosticStatus()
+    status.name = name
+    status.hardware_id = hardware_id
+    status.level = level
+    status.message = message
+    status.values = [KeyValue(key=str(k), value=str(v)) for k, v in values]
+    return status
+
+
+def make_array(stamp, statuses) -> DiagnosticArray:
+    msg = DiagnosticArray()
+    msg.header.stamp = stamp
+    msg.status = list(statuses)
+    return msg
+
+
+def worst_level(levels: Iterable[bytes], default: Optional[bytes] = None) -> bytes:
+    order = {OK: 0, WARN: 1, ERROR: 2, STALE: 3}
+    levels = list(levels)
+    if not levels:
+        return OK if default is None else default
+    return max(levels, key=lambda level: order.get(level, 0))

@@ -1,0 +1,124 @@
+"""Plausibility checks for incoming data, ROS-free (arrays in, reason string out).
+
+Each check returns ``None`` when the input is acceptable, else a short reason that
+names the field, e.g. ``"pose.orientation: quaternion norm 0.0 (not unit)"``. Nodes count
+rejections per topic, report them in /diagnostics and keep their last good input.
+The limits are generous physical bounds for an LAUV-class vehicle; anything beyond
+them is a sensor glitch or a bug upstream, never something to act on.
+"""
+from __future__ import annotations
+
+import math
+from typing import Optional, Sequence
+
+import numpy as np
+
+MAX_POSITION_M = 1.0e6          # 1000 km from the world origin
+MAX_SPEED_MPS = 20.0            # an LAUV does ~2 m/s; a current adds ~2 more
+MAX_ANGULAR_RATE_RADPS = 10.0
+MAX_HAND_ACCEL_MPS2 = 10.0      # ~1 g; the NSB asks for < 1 m/s^2
+QUATERNION_NORM_TOLERANCE = 1e-3
+MAX_OBSTACLES = 256
+MAX_STAMP_AHEAD_S = 60.0        # a stamp this far ahead of our clock is a clock fault
+
+
+def _finite(values) -> bool:
+    return bool(np.all(np.isfinite(np.asarray(values, dtype=float))))
+
+
+def check_vector(name: str, values, limit: float) -> Optional[str]:
+    values = np.asarray(values, dtype=float)
+    if not _finite(values):
+        return f'{name}: not finite ({values.tolist()})'
+    magnitude = float(np.linalg.norm(values))
+    if magnitude > limit:
+        return f'{name}: magnitude {magnitude:.3g} exceeds {limit:.3g}'
+    return None
+
+
+def check_quaternion(name: str, q_wxyz) -> Optional[str]:
+    q = np.asarray(q_wxyz, dtype=float)
+    if not _finite(q):
+        return f'{name}: not finite ({q.tolist()})'
+    norm = float(np.linalg.norm(q))
+    if abs(norm - 1.0) > QUATERNION_NORM_TOLERANCE:
+        return f'{name}: quaternion norm {norm:.6g} (not unit)'
+    return None
+
+
+def check_frame(name: str, frame_id: str, expected: str) -> Optional[str]:
+    if frame_id != expected:
+        return f"{name}: frame_id '{frame_id}', expected '{expected}'"
+    return None
+
+
+def check_stamp(t_ns: int, last_ns: Optional[int], now_ns: Optional[int]) -> Optional[str]:
+    """Stamps must not go backwards (same stamp again is allowed: a repeat) nor jump far ahead."""
+    if last_ns is not None and t_ns < last_ns:
+        return f'header.stamp: {t_ns * 1e-9:.3f} s goes backwards (last {last_ns * 1e-9:.3f} s)'
+    if now_ns is not None and t_ns - now_ns > MAX_STAMP_AHEAD_S * 1e9:
+        return f'header.stamp: {t_ns * 1e-9:.3f} s is more than {MAX_STAMP_AHEAD_S:.0f} s ahead of the clock'
+    return None
+
+
+def first_problem(*problems: Optional[str]) -> Optional[str]:
+    for problem in problems:
+        if problem is not None:
+            return problem
+    return None
+
+
+def check_odometry(eta_ned, q_ned_body, nu_body, omega_body) -> Optional[str]:
+    return first_problem(
+        check_vector('pose.position', eta_ned, MAX_POSITION_M),
+        check_quaternion('pose.orientation', q_ned_body),
+        check_vector('twist.linear', nu_body, MAX_SPEED_MPS),
+        check_vector('twist.angular', omega_body, MAX_ANGULAR_RATE_RADPS))
+
+
+def check_water_velocity(nu_r_body, omega_body) -> Optional[str]:
+    return first_problem(
+        check_vector('twist.linear', nu_r_body, MAX_SPEED_MPS),
+        check_vector('twist.angular', omega_body, MAX_ANGULAR_RATE_RADPS))
+
+
+def check_hand_accel(mu_ned) -> Optional[str]:
+    return check_vector('accel.linear', mu_ned, MAX_HAND_ACCEL_MPS2)
+
+
+def check_wrench(force_body, torque_body, thrust_limit_n: float, moment_limit_nm: float
+                 ) -> Optional[str]:
+    """Reject what is absurd (non-finite, or far beyond the actuators); clipping handles the rest."""
+    force = np.asarray(force_body, dtype=float)
+    torque = np.asarray(torque_body, dtype=float)
+    if not (_finite(force) and _finite(torque)):
+        return f'wrench: not finite (force {force.tolist()}, torque {torque.tolist()})'
+    absurd = 10.0  # ten times the actuator limit is not a saturation, it is an error upstream
+    if abs(force[0]) > absurd * thrust_limit_n:
+        return f'wrench.force.x: {force[0]:.3g} N is beyond {absurd:.0f}x the thrust limit {thrust_limit_n:.3g} N'
+    if np.max(np.abs(torque[1:])) > absurd * moment_limit_nm:
+        return (f'wrench.torque: {np.max(np.abs(torque[1:])):.3g} N m is beyond {absurd:.0f}x '
+                f'the fin moment limit {moment_limit_nm:.3g} N m')
+    return None
+
+
+def check_obstacles(ids: Sequence[str], rows) -> Optional[str]:
+    rows = np.asarray(rows, dtype=float).reshape(-1, 8)
+    if len(ids) > MAX_OBSTACLES:
+        return f'obstacles: {len(ids)} tracks exceeds the limit of {MAX_OBSTACLES}'
+    if len(set(ids)) != len(ids):
+        return 'obstacles: duplicate track ids'
+    for k, (obstacle_id, row) in enumerate(zip(ids, rows)):
+        if not obstacle_id:
+            return f'obstacles[{k}].id: empty'
+        problem = first_problem(
+            check_vector(f'obstacles[{k}].position_ned', row[:3], MAX_POSITION_M),
+            check_vector(f'obstacles[{k}].velocity_ned', row[3:6], MAX_SPEED_MPS))
+        if problem:
+            return problem
+        radius, avoidance = row[6], row[7]
+        if not (math.isfinite(radius) and 0.0 < radius < 1e4):
+            return f'obstacles[{k}].radius_m: {radius} not in (0, 1e4)'
+        if not (math.isfinite(avoidance) and radius <= avoidance < 1e4):
+            return f'obstacles[{k}].avoidance_radius_m: {avoidance} not in [radius_m, 1e4)'
+    return None

@@ -1,0 +1,417 @@
+"""NSB supervisor for a fleet of double integrators (paper section II, III-B..D).
+
+mu = v1 + N1 v2 + N12 v3   (9), tasks in priority order COLAV > formation > path.
+
+Structure used instead of generic SVDs on 3n x 3n matrices:
+- J2^+ closed form (tasks.j2_pinv_apply); J3^+ = 1 (x) I3 (30);
+- J1 is l x 3n with l small: J1^+ from the l x l Gram matrix (tasks.pinv_rows),
+  N1 x = x - J1^+ J1 x applied to vectors;
+- N12 = projector onto null([J1; J2]). null(J2) = {1 (x) a}. A COLAV row between two
+  movable vehicles annihilates 1 (x) a, so N12 = N2 = (1/n) 1 1^T (x) I3 unless a
+  pair involves an immovable (stale) vehicle; those rows u_k^T restrict a to the
+  complement of span{u_k}: N12 x = 1 (x) P mean(x), P = I - U^+ U.
+
+Velocities are ground-referenced (see tasks.py). State: xi and p_v, advanced
+after mu is computed with a second-order Taylor step using the analytic
+xi_ddot and dv_LOS/dt (exact up to O(dt^3) under zero-order-held mu).
+
+Stale vehicles (active_mask False) get mu = 0, leave formation and path tasks
+(remaining offsets re-centered to sum to zero), and stay in COLAV as immovable
+points (only the movable vehicle's columns in J1). When the active set changes,
+p_v is shifted by the jump of the barycenter so p_b - p_v stays continuous.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, fields
+from typing import Any, Mapping, Optional, Sequence
+
+import numpy as np
+
+from . import tasks
+from .obstacle_avoidance import AvoidanceConfig, ObstacleAvoidance, validate_obstacles
+from .paths import Path, PathFrame, closest_xi, path_frame, path_from_config
+
+
+def _check_positive(name: str, value: Any) -> float:
+    try:
+        x = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a number > 0 (got {value!r})") from None
+    if not math.isfinite(x) or x <= 0.0:
+        raise ValueError(f"{name} must be > 0 (got {value!r})")
+    return x
+
+
+def _check_nonneg(name: str, value: Any) -> float:
+    try:
+        x = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a number >= 0 (got {value!r})") from None
+    if not math.isfinite(x) or x < 0.0:
+        raise ValueError(f"{name} must be >= 0 (got {value!r})")
+    return x
+
+
+@dataclass(frozen=True)
+class NsbGains:
+    """Task gains, positive scalars (times identity). Defaults: DESIGN section 5."""
+
+    lambda_p1: float = 0.5     # COLAV stiffness (23)
+    lambda_d1: float = 1.41    # COLAV damping (23)
+    lambda_d2: float = 0.5     # formation damping (28)
+    v2_max: float = 0.25       # formation saturation (28)
+    lambda_p2: float = 0.25    # formation stiffness inside sat (28)
+    lambda_p3: float = 0.5     # path velocity gain (31)
+    lambda_i3: float = 0.0625  # path integral gain (31)
+
+    def __post_init__(self):
+        for f in fields(self):
+            object.__setattr__(self, f.name, _check_positive(f"gains.{f.name}",
+                                                             getattr(self, f.name)))
+
+    @classmethod
+    def from_dict(cls, d: Mapping[str, Any]) -> "NsbGains":
+        names = {f.name for f in fields(cls)}
+        for key in d:
+            if key not in names:
+                raise ValueError(f"gains.{key} is not a known gain (allowed: {sorted(names)})")
+        return cls(**dict(d))
+
+
+@dataclass(frozen=True)
+class MissionConfig:
+    """Mission parameters. formation_offsets_path: (n,3) slots p_f,i in the formation
+    frame (same axes as the path frame), summing to zero."""
+
+    formation_offsets_path: Any
+    path: Any
+    gains: NsbGains = field(default_factory=NsbGains)
+    d_colav: float = 10.0                      # (20) activation / desired distance [m]
+    u_los: float = 1.0                         # (32) path speed [m/s]
+    delta_0: float = 15.0                      # (34) look-ahead [m]
+    k_xi: float = 0.5                          # (39)
+    alpha_min_rad: float = math.radians(20.0)  # obstacle avoidance activation
+    cone_profile: str = "c1"                   # "c1" | "paper"
+    cone_blend_m: float = 2.0
+    cone_recovery_slope: float = 0.1           # [rad/m]
+    cone_recovery_cap_rad: float = math.pi / 6.0
+    oa_exit_margin_rad: float = math.radians(5.0)   # hysteresis on the cone test
+    oa_alpha_margin_rad: float = math.radians(2.0)  # hysteresis on alpha_min
+    oa_switch_margin_rad: float = math.radians(5.0)  # switch obstacle only if clearly more urgent
+    oa_side_reference: str = "tangent"         # "tangent" | "vrel"
+    max_vertical_speed_mps: Optional[float] = None
+    xi0: Optional[float] = None
+    xi_search_interval: Optional[tuple] = None
+    pinv_rtol: float = 1e-9
+
+    def __post_init__(self):
+        off = np.array(self.formation_offsets_path, dtype=float)
+        if off.ndim != 2 or off.shape[1] != 3 or off.shape[0] < 1:
+            raise ValueError("formation_offsets_path must be an (n,3) array "
+                             f"(got shape {off.shape})")
+        if not np.all(np.isfinite(off)):
+            raise ValueError("formation_offsets_path must be finite")
+        if np.linalg.norm(off.sum(axis=0)) > 1e-6:
+            raise ValueError("formation_offsets_path must sum to zero (tol 1e-6; got sum "
+                             f"{off.sum(axis=0).tolist()})")
+        n = off.shape[0]
+        if n > 1:
+            ii, jj = np.triu_indices(n, 1)
+            dup = np.linalg.norm(off[ii] - off[jj], axis=1) < 1e-9
+            if np.any(dup):
+                k = int(np.flatnonzero(dup)[0])
+                raise ValueError(f"formation_offsets_path has duplicate slots {int(ii[k])} "
+                                 f"and {int(jj[k])}")
+        off.setflags(write=False)
+        object.__setattr__(self, "formation_offsets_path", off)
+        object.__setattr__(self, "path", path_from_config(self.path))
+        if isinstance(self.gains, Mapping):
+            object.__setattr__(self, "gains", NsbGains.from_dict(self.gains))
+        elif not isinstance(self.gains, NsbGains):
+            raise ValueError(f"gains must be NsbGains or a mapping (got {type(self.gains)})")
+        for name in ("d_colav", "u_los", "delta_0", "alpha_min_rad", "cone_blend_m",
+                     "cone_recovery_cap_rad", "pinv_rtol"):
+            object.__setattr__(self, name, _check_positive(name, getattr(self, name)))
+        for name in ("k_xi", "cone_recovery_slope", "oa_exit_margin_rad",
+                     "oa_alpha_margin_rad", "oa_switch_margin_rad"):
+            object.__setattr__(self, name, _check_nonneg(name, getattr(self, name)))
+        if self.alpha_min_rad >= math.pi / 2.0:
+            raise ValueError(f"alpha_min_rad must be < pi/2 (got {self.alpha_min_rad!r})")
+        if self.cone_profile not in ("c1", "paper"):
+            raise ValueError(f"cone_profile must be 'c1' or 'paper' (got {self.cone_profile!r})")
+        if self.oa_side_reference not in ("tangent", "vrel"):
+            raise ValueError("oa_side_reference must be 'tangent' or 'vrel' "
+                             f"(got {self.oa_side_reference!r})")
+        if self.max_vertical_speed_mps is not None:
+            object.__setattr__(self, "max_vertical_speed_mps", _check_positive(
+                "max_vertical_speed_mps", self.max_vertical_speed_mps))
+        if self.xi0 is not None:
+            x = float(self.xi0)
+            if not math.isfinite(x):
+                raise ValueError(f"xi0 must be finite (got {self.xi0!r})")
+            object.__setattr__(self, "xi0", x)
+        if self.xi_search_interval is not None:
+            lo, hi = (float(v) for v in self.xi_search_interval)
+            if not (math.isfinite(lo) and math.isfinite(hi) and hi > lo):
+                raise ValueError("xi_search_interval must be [lo, hi] with hi > lo "
+                                 f"(got {self.xi_search_interval!r})")
+            object.__setattr__(self, "xi_search_interval", (lo, hi))
+
+    @property
+    def n(self) -> int:
+        return int(self.formation_offsets_path.shape[0])
+
+    def avoidance_config(self) -> AvoidanceConfig:
+        return AvoidanceConfig(
+            alpha_min_rad=self.alpha_min_rad, cone_profile=self.cone_profile,
+            blend_m=self.cone_blend_m, recovery_slope=self.cone_recovery_slope,
+            recovery_cap_rad=self.cone_recovery_cap_rad,
+            exit_margin_rad=self.oa_exit_margin_rad, alpha_margin_rad=self.oa_alpha_margin_rad,
+            switch_margin_rad=self.oa_switch_margin_rad, side_reference=self.oa_side_reference)
+
+    @classmethod
+    def from_dict(cls, d: Mapping[str, Any]) -> "MissionConfig":
+        """Build from a plain mapping (e.g. YAML). Accepts alpha_min_deg for alpha_min_rad."""
+        d = dict(d)
+        if "alpha_min_deg" in d:
+            d["alpha_min_rad"] = math.radians(float(d.pop("alpha_min_deg")))
+        names = {f.name for f in fields(cls)}
+        for key in d:
+            if key not in names:
+                raise ValueError(f"{key} is not a mission parameter (allowed: {sorted(names)})")
+        for key in ("formation_offsets_path", "path"):
+            if key not in d:
+                raise ValueError(f"{key} is required")
+        return cls(**d)
+
+
+@dataclass(frozen=True)
+class NsbOutput:
+    """Result of one supervisor update (all arrays world_ned unless `_path`)."""
+
+    mu_ned: np.ndarray                # (n,3) commanded hand acceleration (9); 0 for stale
+    xi: float                         # path parameter used for this update
+    xi_dot: float                     # (39)
+    xi_ddot: float                    # d/dt of (39)
+    p_v_ned: np.ndarray               # virtual integral state (33) used for this update
+    barycenter_ned: np.ndarray        # p_b over the active vehicles
+    formation_error: float            # sqrt(sum_i ||p_i - p_b - R_p p_f,i||^2), all active slots
+    formation_error_task: float       # ||sigma2 - sigma_d2|| over the n_active - 1 task rows
+    path_error_path: np.ndarray       # p_b^p (18)
+    path_error: float                 # ||p_b^p||
+    colav_active: bool
+    formation_active: bool            # >= 2 active vehicles
+    path_active: bool                 # >= 1 active vehicle
+    obstacle_avoidance_active: bool
+    colav_pairs: np.ndarray           # (l,2) fleet indices i < j
+    oa_obstacle_index: int            # row of the obstacle array, -1 if none
+    oa_obstacle_id: int               # caller's id of that obstacle, -1 if none
+    oa_side: int                      # +1 / -1, 0 if inactive
+    oa_alpha: float                   # cone angle [rad] of the avoided obstacle
+    oa_in_disc: bool                  # barycenter inside r_o + r_f
+    v_los_ned: np.ndarray             # desired barycenter velocity entering (31)
+    dv_los_ned: np.ndarray            # its time derivative
+    desired_positions_ned: np.ndarray  # (n,3) p_p(xi) + R_p p_f,i (active slots re-centered)
+    v1_ned: np.ndarray                # (n,3) COLAV task acceleration (23)
+    v2_ned: np.ndarray                # (n,3) formation task acceleration (28)
+    v3_ned: np.ndarray                # (n,3) path task acceleration (38)
+    n1_v2_ned: np.ndarray             # (n,3) N1 v2
+    n12_v3_ned: np.ndarray            # (n,3) N12 v3
+    active_mask: np.ndarray           # (n,) bool
+    formation_radius: float           # r_f = max ||p_f,i|| (active slots)
+
+
+class NsbSupervisor:
+    """Central NSB supervisor. step() computes mu from the current state, then
+    advances (xi, p_v) by dt."""
+
+    def __init__(self, config: MissionConfig):
+        if not isinstance(config, MissionConfig):
+            config = MissionConfig.from_dict(config)
+        self.config = config
+        self._avoid = ObstacleAvoidance(config.avoidance_config())
+        self.xi: float = float("nan")
+        self.p_v_ned = np.full(3, np.nan)
+        self.initialized = False
+        self._mask = np.ones(config.n, dtype=bool)
+
+    @property
+    def n(self) -> int:
+        return self.config.n
+
+    # --- state ---------------------------------------------------------------
+
+    def initialize(self, p_ned, active_mask=None, xi0: Optional[float] = None) -> None:
+        """xi <- xi0 (argument, else config.xi0, else closest path point to the
+        barycenter); p_v <- barycenter. Resets obstacle avoidance."""
+        p = self._check_array(p_ned, "p_ned")
+        mask = self._check_mask(active_mask)
+        p_b = p[mask].mean(axis=0) if np.any(mask) else p.mean(axis=0)
+        if xi0 is None:
+            xi0 = self.config.xi0
+        if xi0 is None:
+            xi0 = closest_xi(self.config.path, p_b, self.config.xi_search_interval)
+        self.xi = float(xi0)
+        self.p_v_ned = p_b.copy()
+        self._mask = mask.copy()
+        self._avoid.reset()
+        self.initialized = True
+
+    def _check_array(self, a, name) -> np.ndarray:
+        arr = np.asarray(a, dtype=float)
+        if arr.shape != (self.n, 3):
+            raise ValueError(f"{name} must have shape ({self.n}, 3) (got {arr.shape})")
+        if not np.all(np.isfinite(arr)):
+            raise ValueError(f"{name} contains non-finite values")
+        return arr
+
+    def _check_mask(self, active_mask) -> np.ndarray:
+        if active_mask is None:
+            return np.ones(self.n, dtype=bool)
+        mask = np.asarray(active_mask, dtype=bool)
+        if mask.shape != (self.n,):
+            raise ValueError(f"active_mask must have shape ({self.n},) (got {mask.shape})")
+        return mask
+
+    # --- update --------------------------------------------------------------
+
+    def step(self, p_ned, v_ground_ned, obstacles=None, dt: float = 0.1,
+             active_mask=None, obstacle_ids: Optional[Sequence[int]] = None) -> NsbOutput:
+        """One supervisor update. p_ned, v_ground_ned: (n,3) ground-referenced hand
+        positions/velocities; obstacles: rows [x,y,z,vx,vy,vz,radius,avoidance_radius]."""
+        cfg, g = self.config, self.config.gains
+        p = self._check_array(p_ned, "p_ned")
+        v = self._check_array(v_ground_ned, "v_ground_ned")
+        dt = float(dt)
+        if not math.isfinite(dt) or dt <= 0.0:
+            raise ValueError(f"dt must be > 0 (got {dt!r})")
+        obs = validate_obstacles(obstacles)
+        if obstacle_ids is None:
+            ids = np.arange(obs.shape[0])
+        else:
+            ids = np.asarray(obstacle_ids, dtype=int).reshape(-1)
+            if ids.shape[0] != obs.shape[0]:
+                raise ValueError("obstacle_ids must have one id per obstacle row")
+        mask = self._check_mask(active_mask)
+        if not self.initialized:
+            self.initialize(p, mask)
+        n = self.n
+        act = np.flatnonzero(mask)
+        m = act.size
+
+        # keep p_b - p_v continuous when the active set changes
+        if not np.array_equal(mask, self._mask) and m > 0 and np.any(self._mask):
+            self.p_v_ned = self.p_v_ned + p[act].mean(axis=0) - p[self._mask].mean(axis=0)
+        self._mask = mask.copy()
+
+        zeros = np.zeros((n, 3))
+        frame = path_frame(cfg.path, self.xi)
+        offsets = cfg.formation_offsets_path
+        if m == 0:
+            self._avoid.reset()
+            desired = frame.p + offsets @ frame.R.T
+            return self._output(zeros, 0.0, 0.0, p.mean(axis=0), frame, None, None,
+                                tasks.ColavPairs(np.zeros(0, int), np.zeros(0, int),
+                                                 np.zeros(0), np.zeros((0, 3))),
+                                None, np.zeros(3), np.zeros(3), desired, zeros, zeros, zeros,
+                                zeros, zeros, mask, 0.0)
+
+        pa, va = p[act], v[act]
+        off_a = offsets[act] - offsets[act].mean(axis=0)
+        r_f = float(np.max(np.linalg.norm(off_a, axis=1)))
+        p_b, pdot_b = pa.mean(axis=0), va.mean(axis=0)
+
+        # path following (18), (39), (32) and analytic derivatives
+        e0 = tasks.path_error_position(frame, p_b)
+        xi_dot = tasks.xi_dot_law(frame, e0, cfg.u_los, cfg.delta_0, cfg.k_xi)
+        e, e_dot = tasks.path_error(frame, p_b, pdot_b, xi_dot)
+        xi_ddot = tasks.xi_ddot_law(frame, e, e_dot, xi_dot, cfg.u_los, cfg.delta_0, cfg.k_xi)
+        v_los, dv_los = tasks.los_velocity(frame, e, e_dot, xi_dot, cfg.u_los, cfg.delta_0)
+        if cfg.max_vertical_speed_mps is not None:
+            vz, slope = tasks.soft_limit(float(v_los[2]), cfg.max_vertical_speed_mps)
+            v_los[2], dv_los[2] = vz, slope * dv_los[2]
+
+        # obstacle avoidance (40)-(46): replace x,y of v_LOS and dv_LOS
+        tangent_heading = float(frame.psi)
+        oa = self._avoid.step(p_b, pdot_b, v_los, dv_los, tangent_heading, obs, ids, r_f)
+        if oa.active:
+            v_los = np.concatenate([oa.v_xy, v_los[2:]])
+            dv_los = np.concatenate([oa.dv_xy, dv_los[2:]])
+
+        s3 = tasks.path_acceleration(v_los, dv_los, pdot_b, self.p_v_ned, p_b,
+                                     g.lambda_p3, g.lambda_i3)                # (31)
+        v3 = np.broadcast_to(s3, (m, 3))                                      # (38)
+
+        # formation (28)
+        if m >= 2:
+            ft = tasks.formation_acceleration(pa, va, off_a, frame, xi_dot, xi_ddot,
+                                              g.v2_max, g.lambda_p2, g.lambda_d2)
+            v2 = ft.v2
+        else:
+            ft = None
+            v2 = np.zeros((m, 3))
+
+        # COLAV (23), over movable (active) columns; stale vehicles are fixed points
+        pairs = tasks.find_colav_pairs(p, cfg.d_colav, mask)
+        col_of = np.full(n, -1)
+        col_of[act] = np.arange(m)
+        if pairs.count:
+            v1, J1, J1p = tasks.colav_acceleration(pairs, v, cfg.d_colav, g.lambda_p1,
+                                                   g.lambda_d1, col_of, m, cfg.pinv_rtol)
+            n1_v2 = tasks.null1_apply(J1, J1p, v2)
+            # N12: only rows touching an immovable vehicle constrain the barycenter
+            mixed = (col_of[pairs.i] < 0) | (col_of[pairs.j] < 0)
+            if np.any(mixed):
+                U = pairs.u[mixed]
+                P = np.eye(3) - tasks.pinv_rows(U, cfg.pinv_rtol) @ U
+                n12_v3 = np.broadcast_to(P @ s3, (m, 3))
+            else:
+                n12_v3 = v3
+        else:
+            v1 = np.zeros((m, 3))
+            n1_v2 = v2
+            n12_v3 = v3
+        mu_a = v1 + n1_v2 + n12_v3                                            # (9)
+
+        def full(x):
+            out = np.zeros((n, 3))
+            out[act] = x
+            return out
+
+        mu = full(mu_a)
+        if not np.all(np.isfinite(mu)):
+            raise FloatingPointError("NSB produced a non-finite acceleration")
+        desired = frame.p + offsets @ frame.R.T
+        desired[act] = frame.p + off_a @ frame.R.T
+        out = self._output(mu, xi_dot, xi_ddot, p_b, frame, e, ft, pairs, oa, v_los, dv_los,
+                           desired, full(v1), full(v2), full(v3), full(n1_v2), full(n12_v3),
+                           mask, r_f)
+
+        # advance the state after computing mu: 2nd-order Taylor with analytic rates
+        self.xi = float(self.xi + xi_dot * dt + 0.5 * xi_ddot * dt * dt)
+        self.p_v_ned = self.p_v_ned + v_los * dt + 0.5 * dv_los * dt * dt   # (33)
+        return out
+
+    def _output(self, mu, xi_dot, xi_ddot, p_b, frame: PathFrame, e, ft, pairs, oa, v_los,
+                dv_los, desired, v1, v2, v3, n1_v2, n12_v3, mask, r_f) -> NsbOutput:
+        e = np.zeros(3) if e is None else e
+        m = int(np.count_nonzero(mask))
+        return NsbOutput(
+            mu_ned=mu, xi=float(self.xi), xi_dot=float(xi_dot), xi_ddot=float(xi_ddot),
+            p_v_ned=self.p_v_ned.copy(), barycenter_ned=np.asarray(p_b, float).copy(),
+            formation_error=ft.error_norm if ft is not None else 0.0,
+            formation_error_task=ft.error_norm_task if ft is not None else 0.0,
+            path_error_path=e.copy(), path_error=float(np.linalg.norm(e)),
+            colav_active=pairs.count > 0, formation_active=m >= 2, path_active=m >= 1,
+            obstacle_avoidance_active=bool(oa.active) if oa is not None else False,
+            colav_pairs=pairs.as_array(),
+            oa_obstacle_index=oa.index if oa is not None else -1,
+            oa_obstacle_id=oa.obstacle_id if oa is not None else -1,
+            oa_side=oa.side if oa is not None else 0,
+            oa_alpha=oa.alpha if oa is not None else 0.0,
+            oa_in_disc=oa.in_disc if oa is not None else False,
+            v_los_ned=np.asarray(v_los, float).copy(), dv_los_ned=np.asarray(dv_los, float).copy(),
+            desired_positions_ned=desired, v1_ned=v1, v2_ned=v2, v3_ned=v3,
+            n1_v2_ned=n1_v2, n12_v3_ned=n12_v3, active_mask=mask.copy(),
+            formation_radius=float(r_f))

@@ -1,0 +1,409 @@
+"""Parametric paths p_p(xi) in world_ned and their path-tangential frame.
+
+Every path gives the position and its first three analytic derivatives with
+respect to the path parameter xi; all methods accept a scalar or an array of
+xi and return arrays of shape xi.shape + (3,).
+
+Path frame (paper Fig. 1, DESIGN section 4):
+    R_p = R_z(psi_p) R_y(theta_p),
+    psi_p = atan2(p'_y, p'_x),  theta_p = -asin(p'_z / ||p'||),
+so that the first column of R_p is the unit tangent. Its angular velocity per
+unit xi, omega_p (path frame), satisfies dR_p/dxi = R_p S(omega_p), hence
+dR_p/dt = R_p S(omega_p xi_dot) and
+d2R_p/dt2 = R_p (S(w)^2 + S(omega_p' xi_dot^2 + omega_p xi_ddot)), w = omega_p xi_dot.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any, Mapping
+
+import numpy as np
+
+_EPS = 1e-12
+
+
+def _vec3(value: Any, name: str) -> np.ndarray:
+    arr = np.asarray(value, dtype=float)
+    if arr.shape != (3,) or not np.all(np.isfinite(arr)):
+        raise ValueError(f"{name} must be 3 finite numbers (got {value!r})")
+    return arr
+
+
+def _finite(value: Any, name: str) -> float:
+    try:
+        x = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a finite number (got {value!r})") from None
+    if not math.isfinite(x):
+        raise ValueError(f"{name} must be a finite number (got {value!r})")
+    return x
+
+
+def _positive(value: Any, name: str) -> float:
+    x = _finite(value, name)
+    if x <= 0.0:
+        raise ValueError(f"{name} must be > 0 (got {value!r})")
+    return x
+
+
+def _stack(x: Any, y: Any, z: Any, xi: np.ndarray) -> np.ndarray:
+    """Stack components (each scalar or shaped like xi) into xi.shape + (3,)."""
+    shape = np.shape(xi)
+    return np.stack(np.broadcast_arrays(*(np.broadcast_to(c, shape) for c in (x, y, z))), axis=-1)
+
+
+class Path:
+    """Interface of a regular C^3 path p_p(xi) in world_ned."""
+
+    #: default interval searched for the closest point at initialization
+    xi_search_interval: tuple[float, float] = (0.0, 1.0)
+
+    def position(self, xi):  # pragma: no cover - interface
+        raise NotImplementedError
+
+    def d1(self, xi):  # pragma: no cover - interface
+        raise NotImplementedError
+
+    def d2(self, xi):  # pragma: no cover - interface
+        raise NotImplementedError
+
+    def d3(self, xi):  # pragma: no cover - interface
+        raise NotImplementedError
+
+
+@dataclass(frozen=True)
+class SpiralPath(Path):
+    """Paper (69)-(70): p0 + [xi, -a cos(pi xi / L), b sin(pi xi / L)]."""
+
+    p0: tuple = (0.0, -40.0, 35.0)
+    a: float = 40.0
+    b: float = 20.0
+    length: float = 100.0
+
+    def __post_init__(self):
+        object.__setattr__(self, "p0", tuple(_vec3(self.p0, "path.p0")))
+        object.__setattr__(self, "a", _finite(self.a, "path.a"))
+        object.__setattr__(self, "b", _finite(self.b, "path.b"))
+        object.__setattr__(self, "length", _positive(self.length, "path.length"))
+
+    @property
+    def xi_search_interval(self):
+        return (-2.0 * self.length, 10.0 * self.length)
+
+    def _k(self):
+        return math.pi / self.length
+
+    def position(self, xi):
+        xi = np.asarray(xi, dtype=float)
+        k = self._k()
+        p0 = np.asarray(self.p0)
+        return p0 + _stack(xi, -self.a * np.cos(k * xi), self.b * np.sin(k * xi), xi)
+
+    def d1(self, xi):
+        xi = np.asarray(xi, dtype=float)
+        k = self._k()
+        return _stack(1.0, self.a * k * np.sin(k * xi), self.b * k * np.cos(k * xi), xi)
+
+    def d2(self, xi):
+        xi = np.asarray(xi, dtype=float)
+        k = self._k()
+        return _stack(0.0, self.a * k**2 * np.cos(k * xi), -self.b * k**2 * np.sin(k * xi), xi)
+
+    def d3(self, xi):
+        xi = np.asarray(xi, dtype=float)
+        k = self._k()
+        return _stack(0.0, -self.a * k**3 * np.sin(k * xi), -self.b * k**3 * np.cos(k * xi), xi)
+
+
+@dataclass(frozen=True)
+class StraightLinePath(Path):
+    """p = start + xi * direction / ||direction||  (xi is arc length)."""
+
+    start: tuple = (0.0, 0.0, 0.0)
+    direction: tuple = (1.0, 0.0, 0.0)
+
+    def __post_init__(self):
+        object.__setattr__(self, "start", tuple(_vec3(self.start, "path.start")))
+        d = _vec3(self.direction, "path.direction")
+        norm = float(np.linalg.norm(d))
+        if norm <= _EPS:
+            raise ValueError(f"path.direction must be nonzero (got {self.direction!r})")
+        if math.hypot(d[0], d[1]) <= 1e-9 * norm:
+            raise ValueError(
+                "path.direction must have a nonzero horizontal component "
+                f"(path-frame heading undefined; got {self.direction!r})")
+        object.__setattr__(self, "direction", tuple(d / norm))
+
+    @property
+    def xi_search_interval(self):
+        return (-1e4, 1e4)
+
+    def position(self, xi):
+        xi = np.asarray(xi, dtype=float)
+        return np.asarray(self.start) + xi[..., None] * np.asarray(self.direction)
+
+    def d1(self, xi):
+        xi = np.asarray(xi, dtype=float)
+        return np.broadcast_to(np.asarray(self.direction), xi.shape + (3,)).copy()
+
+    def d2(self, xi):
+        xi = np.asarray(xi, dtype=float)
+        return np.zeros(xi.shape + (3,))
+
+    d3 = d2
+
+
+@dataclass(frozen=True)
+class EllipsePath(Path):
+    """Horizontal ellipse at constant depth; xi is the eccentric angle [rad].
+
+    p = c + R_z(yaw) [a cos(s xi), b sin(s xi), 0], s = direction (+1: xi turns
+    from the +x toward the +y axis of the ellipse).
+    """
+
+    center: tuple = (0.0, 0.0, 0.0)
+    semi_axes: tuple = (50.0, 30.0)
+    yaw: float = 0.0
+    direction: int = 1
+    depth: float | None = None
+
+    def __post_init__(self):
+        c = np.asarray(self.center, dtype=float)
+        if c.shape == (2,):
+            c = np.append(c, 0.0)
+        c = _vec3(c, "path.center")
+        if self.depth is not None:
+            c[2] = _finite(self.depth, "path.depth")
+        object.__setattr__(self, "center", tuple(c))
+        ax = np.asarray(self.semi_axes, dtype=float)
+        if ax.shape != (2,):
+            raise ValueError(f"path.semi_axes must be 2 numbers (got {self.semi_axes!r})")
+        _positive(ax[0], "path.semi_axes[0]")
+        _positive(ax[1], "path.semi_axes[1]")
+        object.__setattr__(self, "semi_axes", (float(ax[0]), float(ax[1])))
+        object.__setattr__(self, "yaw", _finite(self.yaw, "path.yaw"))
+        if self.direction not in (1, -1):
+            raise ValueError(f"path.direction must be +1 or -1 (got {self.direction!r})")
+
+    @property
+    def xi_search_interval(self):
+        return (0.0, 2.0 * math.pi)
+
+    def _local(self, xi, order):
+        xi = np.asarray(xi, dtype=float)
+        a, b = self.semi_axes
+        s = float(self.direction)
+        c, sn = np.cos(s * xi), np.sin(s * xi)
+        # d^k/dxi^k of [a cos(s xi), b sin(s xi)]
+        ex, ey = [(a * c, b * sn), (-a * s * sn, b * s * c), (-a * c, -b * sn),
+                  (a * s * sn, -b * s * c)][order]
+        cy, sy = math.cos(self.yaw), math.sin(self.yaw)
+        return _stack(cy * ex - sy * ey, sy * ex + cy * ey, 0.0, xi)
+
+    def position(self, xi):
+        return np.asarray(self.center) + self._local(xi, 0)
+
+    def d1(self, xi):
+        return self._local(xi, 1)
+
+    def d2(self, xi):
+        return self._local(xi, 2)
+
+    def d3(self, xi):
+        return self._local(xi, 3)
+
+
+@dataclass(frozen=True)
+class HelixPath(Path):
+    """Helix about a vertical axis; xi is the turn angle [rad].
+
+    p = c + [r cos(s xi + phase), r sin(s xi + phase), -climb_per_rad xi]
+    (NED: positive climb_per_rad moves up, i.e. z decreases).
+    """
+
+    center: tuple = (0.0, 0.0, 0.0)
+    radius: float = 30.0
+    climb_per_rad: float = 1.0
+    phase: float = 0.0
+    direction: int = 1
+
+    def __post_init__(self):
+        object.__setattr__(self, "center", tuple(_vec3(self.center, "path.center")))
+        object.__setattr__(self, "radius", _positive(self.radius, "path.radius"))
+        object.__setattr__(self, "climb_per_rad", _finite(self.climb_per_rad, "path.climb_per_rad"))
+        object.__setattr__(self, "phase", _finite(self.phase, "path.phase"))
+        if self.direction not in (1, -1):
+            raise ValueError(f"path.direction must be +1 or -1 (got {self.direction!r})")
+
+    @property
+    def xi_search_interval(self):
+        return (0.0, 2.0 * math.pi)
+
+    def _deriv(self, xi, order):
+        xi = np.asarray(xi, dtype=float)
+        r, s, ph = self.radius, float(self.direction), self.phase
+        ang = s * xi + ph
+        c, sn = np.cos(ang), np.sin(ang)
+        sk = s**order
+        hx, hy = [(c, sn), (-sn, c), (-c, -sn), (sn, -c)][order]
+        z = [-self.climb_per_rad * xi, -self.climb_per_rad, 0.0, 0.0][order]
+        return _stack(r * sk * hx, r * sk * hy, z, xi)
+
+    def position(self, xi):
+        return np.asarray(self.center) + self._deriv(xi, 0)
+
+    def d1(self, xi):
+        return self._deriv(xi, 1)
+
+    def d2(self, xi):
+        return self._deriv(xi, 2)
+
+    def d3(self, xi):
+        return self._deriv(xi, 3)
+
+
+_PATH_TYPES = {
+    "spiral": SpiralPath,
+    "straight": StraightLinePath,
+    "line": StraightLinePath,
+    "straight_line": StraightLinePath,
+    "ellipse": EllipsePath,
+    "helix": HelixPath,
+}
+
+
+def path_from_config(cfg: Mapping[str, Any]) -> Path:
+    """Build a path from {type: spiral|straight|ellipse|helix, <params>}.
+
+    Unknown keys and bad values raise ValueError naming the field ("path.<key>").
+    """
+    if isinstance(cfg, Path):
+        return cfg
+    if not isinstance(cfg, Mapping):
+        raise ValueError(f"path must be a mapping with a 'type' key (got {cfg!r})")
+    params = dict(cfg)
+    kind = params.pop("type", None)
+    if kind not in _PATH_TYPES:
+        raise ValueError(f"path.type must be one of {sorted(_PATH_TYPES)} (got {kind!r})")
+    cls = _PATH_TYPES[kind]
+    allowed = set(cls.__dataclass_fields__)
+    for key in params:
+        if key not in allowed:
+            raise ValueError(f"path.{key} is not a parameter of a {kind} path "
+                             f"(allowed: {sorted(allowed)})")
+    path = cls(**params)
+    _check_regular(path)
+    return path
+
+
+def _check_regular(path: Path, samples: int = 257) -> None:
+    """Sample ||p'|| > 0 and a defined heading over the search interval."""
+    lo, hi = path.xi_search_interval
+    d1 = path.d1(np.linspace(lo, hi, samples))
+    norm = np.linalg.norm(d1, axis=-1)
+    if not np.all(np.isfinite(d1)) or np.min(norm) <= 1e-9:
+        raise ValueError("path is not regular: ||dp/dxi|| must be > 0")
+    if np.min(np.hypot(d1[..., 0], d1[..., 1]) / norm) <= 1e-9:
+        raise ValueError("path has a vertical tangent: path-frame heading undefined")
+
+
+# --- path frame -------------------------------------------------------------
+
+@dataclass(frozen=True)
+class PathFrame:
+    """Path point, derivatives and path-tangential frame at xi (shapes (...,3))."""
+
+    p: np.ndarray          # p_p(xi) world_ned
+    d1: np.ndarray         # dp/dxi
+    d2: np.ndarray         # d2p/dxi2
+    d3: np.ndarray         # d3p/dxi3
+    R: np.ndarray          # R_p (...,3,3), columns = path axes in world_ned
+    omega: np.ndarray      # omega_p per unit xi (path frame): dR/dxi = R S(omega)
+    domega: np.ndarray     # d omega_p / dxi
+    psi: np.ndarray        # path heading psi_p
+    theta: np.ndarray      # path pitch theta_p
+    speed: np.ndarray      # ||dp/dxi||
+
+
+def path_frame(path: Path, xi) -> PathFrame:
+    """Evaluate R_p, omega_p and omega_p' at xi (scalar or array)."""
+    xi = np.asarray(xi, dtype=float)
+    p, d1, d2, d3 = path.position(xi), path.d1(xi), path.d2(xi), path.d3(xi)
+    x1, y1, z1 = d1[..., 0], d1[..., 1], d1[..., 2]
+    x2, y2, z2 = d2[..., 0], d2[..., 1], d2[..., 2]
+    x3, y3, z3 = d3[..., 0], d3[..., 1], d3[..., 2]
+    h2 = np.maximum(x1 * x1 + y1 * y1, _EPS)       # horizontal speed^2
+    h = np.sqrt(h2)
+    s2 = np.maximum(h2 + z1 * z1, _EPS)
+    s = np.sqrt(s2)
+    cpsi, spsi = x1 / h, y1 / h
+    cth, sth = h / s, -z1 / s                       # theta = -asin(z'/s)
+    R = np.empty(xi.shape + (3, 3))
+    R[..., 0, 0], R[..., 0, 1], R[..., 0, 2] = cpsi * cth, -spsi, cpsi * sth
+    R[..., 1, 0], R[..., 1, 1], R[..., 1, 2] = spsi * cth, cpsi, spsi * sth
+    R[..., 2, 0], R[..., 2, 1], R[..., 2, 2] = -sth, 0.0, cth
+    # psi' and its derivative
+    num_psi = x1 * y2 - y1 * x2
+    r = x1 * x2 + y1 * y2                           # h h'
+    dpsi = num_psi / h2
+    ddpsi = (x1 * y3 - y1 * x3) / h2 - 2.0 * num_psi * r / (h2 * h2)
+    # theta' = -(z'' s^2 - z' q) / (s^2 h),  q = p'.p''
+    q = x1 * x2 + y1 * y2 + z1 * z2
+    dq = x2 * x2 + y2 * y2 + z2 * z2 + x1 * x3 + y1 * y3 + z1 * z3
+    num_th = z2 * s2 - z1 * q
+    den_th = s2 * h
+    dtheta = -num_th / den_th
+    dnum_th = z3 * s2 + z2 * q - z1 * dq
+    dden_th = 2.0 * q * h + s2 * r / h
+    ddtheta = -(dnum_th * den_th - num_th * dden_th) / (den_th * den_th)
+    # omega = R_y^T e3 psi' + e2 theta' = [-sin(th) psi', theta', cos(th) psi']
+    omega = np.stack([-sth * dpsi, dtheta, cth * dpsi], axis=-1)
+    # d/dxi: d(sin th) = cos th th', d(cos th) = -sin th th'
+    domega = np.stack([-cth * dtheta * dpsi - sth * ddpsi,
+                       ddtheta,
+                       -sth * dtheta * dpsi + cth * ddpsi], axis=-1)
+    psi = np.arctan2(y1, x1)
+    theta = -np.arcsin(np.clip(z1 / s, -1.0, 1.0))
+    return PathFrame(p=p, d1=d1, d2=d2, d3=d3, R=R, omega=omega, domega=domega,
+                     psi=psi, theta=theta, speed=s)
+
+
+def skew(w: np.ndarray) -> np.ndarray:
+    """S(w) with S(w) x = w x x, for w of shape (...,3)."""
+    w = np.asarray(w, dtype=float)
+    S = np.zeros(w.shape[:-1] + (3, 3))
+    S[..., 0, 1], S[..., 0, 2] = -w[..., 2], w[..., 1]
+    S[..., 1, 0], S[..., 1, 2] = w[..., 2], -w[..., 0]
+    S[..., 2, 0], S[..., 2, 1] = -w[..., 1], w[..., 0]
+    return S
+
+
+def closest_xi(path: Path, point: np.ndarray, interval: tuple[float, float] | None = None,
+               samples: int = 4001, newton_iters: int = 8) -> float:
+    """Path parameter of the point of p_p closest to `point` (grid + Newton)."""
+    lo, hi = interval if interval is not None else path.xi_search_interval
+    lo, hi = float(lo), float(hi)
+    if not (math.isfinite(lo) and math.isfinite(hi) and hi > lo):
+        raise ValueError(f"xi_search_interval must be finite with hi > lo (got {(lo, hi)})")
+    point = np.asarray(point, dtype=float)
+    grid = np.linspace(lo, hi, samples)
+    d2 = np.sum((path.position(grid) - point) ** 2, axis=-1)
+    xi = float(grid[int(np.argmin(d2))])
+    step = (hi - lo) / (samples - 1)
+    best = xi
+    for _ in range(newton_iters):   # solve (p - point) . p' = 0
+        e = path.position(xi) - point
+        t1, t2 = path.d1(xi), path.d2(xi)
+        f = float(e @ t1)
+        df = float(t1 @ t1 + e @ t2)
+        if df <= 0.0:
+            break
+        xi_new = min(max(xi - f / df, best - step, lo), best + step, hi)
+        if abs(xi_new - xi) < 1e-12:
+            xi = xi_new
+            break
+        xi = xi_new
+    if np.sum((path.position(xi) - point) ** 2) > np.sum((path.position(best) - point) ** 2):
+        xi = best
+    return float(xi)

@@ -1,0 +1,56 @@
+"""Fixtures for integration tests that start real ROS 2 processes.
+
+Every test that starts processes gets a ROS domain id of its own (reserved with a
+lock file, so parallel test runs and missions on this machine never share a DDS
+graph) and a ProcessGroup that stops every process it started, pass or fail.
+"""
+import os
+import sys
+from pathlib import Path
+
+import pytest
+
+from fleet_mission.processes import ProcessGroup, reserve_domain_id, ros_environment
+
+REPO = Path(__file__).resolve().parents[1]
+SCRIPTS = Path(__file__).resolve().parent / 'scripts'
+
+
+@pytest.fixture
+def ros_domain():
+    with reserve_domain_id() as reservation:
+        yield reservation.domain_id
+
+
+@pytest.fixture
+def ros_env(ros_domain):
+    return ros_environment(ros_domain)
+
+
+@pytest.fixture
+def procs(tmp_path, ros_env):
+    group = ProcessGroup(tmp_path / 'logs', ros_env)
+    try:
+        yield group
+    finally:
+        group.stop_all()
+        leftovers = [p.name for p in group.processes if p.poll() is None]
+        assert not leftovers, f'processes still running after cleanup: {leftovers}'
+
+
+@pytest.fixture
+def ros_in_test(ros_env, monkeypatch):
+    """Use rclpy inside the test process itself, on the test's own domain."""
+    for key in ('ROS_DOMAIN_ID', 'ROS_AUTOMATIC_DISCOVERY_RANGE'):
+        monkeypatch.setenv(key, ros_env[key])
+    import rclpy
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    try:
+        yield context
+    finally:
+        rclpy.shutdown(context=context)
+
+
+def script(name: str):
+    return [sys.executable, str(SCRIPTS / name)]
