@@ -1,0 +1,367 @@
+"""fleet_sim: one simulator node that owns every vehicle of the fleet.
+
+Publishes (per vehicle ``<v>`` from the ``vehicles`` parameter):
+  <v>/odom            nav_msgs/Odometry     pose in world_ned, twist ground-referenced in <v>/base_link_frd
+  <v>/water_velocity  geometry_msgs/TwistStamped  velocity relative to water (DVL water track), body frame
+and /clock, /obstacles (fleet_msgs/ObstacleTrackArray, latched), /diagnostics.
+Subscribes <v>/wrench_cmd (geometry_msgs/WrenchStamped, body FRD).
+
+Time modes:
+  lockstep  (default) publish state for step k, wait until every vehicle's command stamped
+            t_k arrived, then integrate to k+1. Deterministic and as fast as the graph goes.
+            A command missing after ``lockstep_timeout_s`` of wall time is reported and the
+            step goes on with that vehicle's last command: the simulator never hangs.
+  realtime  paced by the wall clock; the latest command of each vehicle is used.
+"""
+from __future__ import annotations
+
+import sys
+import time
+
+import numpy as np
+import rclpy
+from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParametersResult
+from rclpy.executors import ExternalShutdownException
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import TwistStamped, WrenchStamped
+from nav_msgs.msg import Odometry
+from rosgraph_msgs.msg import Clock as ClockMsg
+
+from auv_model.lauv import LauvModel
+from auv_model.params import load_params
+from fleet_common import conversions as cv
+from fleet_common import diagnostics as diag
+from fleet_common import validation as val
+from fleet_common.qos import COMMAND_QOS, LATCHED_QOS, STATE_QOS
+from fleet_msgs.msg import ObstacleTrackArray
+
+from .world import NS_PER_S, FleetWorld, LockstepBarrier, Obstacles, initial_fleet_state
+
+TIME_MODES = ('lockstep', 'realtime')
+ACTUATIONS = ('moments', 'fins')
+
+
+def _positive(description: str) -> ParameterDescriptor:
+    return ParameterDescriptor(
+        description=description,
+        floating_point_range=[FloatingPointRange(from_value=1e-6, to_value=1e6)])
+
+
+class FleetSimNode(Node):
+
+    def __init__(self):
+        super().__init__('fleet_sim')
+        self._declare_parameters()
+        config = self._read_config()
+        self.names = config['vehicles']
+        model = LauvModel(load_params(config['vehicle_model_file']))
+        state = initial_fleet_state(config['initial_position_ned'], config['initial_euler_rad'],
+                                    config['initial_surge_mps'])
+        self.world = FleetWorld(model, self.names, state, config['current_ned'], config['obstacles'],
+                                1.0 / config['physics_rate_hz'], config['actuation'])
+        self.state_period_ns = int(round(NS_PER_S / config['state_rate_hz']))
+        if self.state_period_ns % self.world.physics_dt_ns:
+            raise ValueError('parameter state_rate_hz: the state period must be a whole number of '
+                             f'physics steps (physics_rate_hz={config["physics_rate_hz"]})')
+        self.time_mode = config['time_mode']
+        self.lockstep_timeout_s = config['lockstep_timeout_s']
+        self.end_time_ns = int(round(config['end_time_s'] * NS_PER_S))
+        self.obstacle_period_ns = int(round(config['obstacle_period_s'] * NS_PER_S))
+        thrust_max = model.params.thrust_max_n
+        self.thrust_limit_n = thrust_max
+        self.moment_limit_nm = float(np.max(model.fin_moment_limits(np.array([3.0]))))
+
+        self.rejections = diag.RejectionCounter(self.get_logger())
+        self.late_commands = {name: 0 for name in self.names}
+        self.last_command_ns = {name: None for name in self.names}
+        self.unresponsive = set()
+
+        # Publishers and subscriptions, per vehicle namespace, built in a loop.
+        self.clock_pub = self.create_publisher(ClockMsg, '/clock', 10)
+        self.obstacle_pub = self.create_publisher(ObstacleTrackArray, '/obstacles', LATCHED_QOS)
+        self.diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
+        self.odom_pubs, self.water_pubs = [], []
+        self.odom_msgs = [Odometry() for _ in self.names]
+        self.water_msgs = [TwistStamped() for _ in self.names]
+        for index, name in enumerate(self.names):
+            self.odom_pubs.append(self.create_publisher(Odometry, f'/{name}/odom', STATE_QOS))
+            self.water_pubs.append(self.create_publisher(TwistStamped, f'/{name}/water_velocity', STATE_QOS))
+            self.create_subscription(WrenchStamped, f'/{name}/wrench_cmd',
+                                     lambda msg, i=index: self._on_wrench(i, msg), COMMAND_QOS)
+
+        self.steady_clock = Clock(clock_type=ClockType.STEADY_TIME)
+        self.barrier = LockstepBarrier(self.names)
+        self.step_opened_wall = time.monotonic()
+        self.last_obstacle_ns = None
+        self.last_diag_ns = None
+        self.finished = False
+        self.steps = 0
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+        if self.time_mode == 'lockstep':
+            self.create_timer(0.01, self._check_lockstep_timeout, clock=self.steady_clock)
+            # Give subscribers a moment to match before the first state goes out.
+            self.created_wall = time.monotonic()
+            self.startup_timeout_s = config['startup_timeout_s']
+            self._start_timer = self.create_timer(config['startup_delay_s'], self._start_lockstep,
+                                                  clock=self.steady_clock)
+        else:
+            self.wall_start = None
+            self.create_timer(self.state_period_ns / NS_PER_S / 4.0, self._realtime_tick, clock=self.steady_clock)
+        self.get_logger().info(
+            f'simulating {len(self.names)} vehicles ({", ".join(self.names)}) in {self.time_mode} mode, '
+            f'physics {config["physics_rate_hz"]:g} Hz, state {config["state_rate_hz"]:g} Hz, '
+            f'model {model.params.name}, actuation {config["actuation"]}')
+
+    # ---------------------------------------------------------------- parameters
+    def _declare_parameters(self):
+        d = self.declare_parameter
+        P = ParameterDescriptor
+        d('vehicles', ['auv0', 'auv1', 'auv2'], P(description='vehicle names (topic namespaces)'))
+        d('vehicle_model_file', '', P(description='LAUV parameter YAML for the plant (config/vehicles/*.yaml)'))
+        d('actuation', 'moments', P(description=f'plant actuators: {" | ".join(ACTUATIONS)}'))
+        d('physics_rate_hz', 100.0, _positive('RK4 integration rate [Hz]'))
+        d('state_rate_hz', 10.0, _positive('odometry/water velocity publish rate = lockstep step [Hz]'))
+        d('time_mode', 'lockstep', P(description=f'{" | ".join(TIME_MODES)}'))
+        d('lockstep_timeout_s', 2.0, _positive('wall time to wait for a missing command [s]'))
+        d('startup_delay_s', 0.5, _positive('lockstep: wall time between checks for command publishers before '
+                                            'the first state [s]'))
+        d('startup_timeout_s', 30.0, _positive('lockstep: start anyway after this wall time [s]'))
+        d('end_time_s', 0.0, P(description='stop stepping at this sim time [s]; 0 = never'))
+        d('current_ned', [0.0, 0.0, 0.0], P(description='constant irrotational ocean current [m/s] in world_ned'))
+        d('initial.position_ned', [0.0, 0.0, 0.0, 0.0, -15.0, 0.0, 0.0, 15.0, 0.0],
+          P(description='body-origin positions, 3 per vehicle [m] in world_ned'))
+        d('initial.euler_rad', [0.0] * 9, P(description='roll, pitch, yaw per vehicle [rad]'))
+        d('initial.surge_mps', [1.0, 1.0, 1.0], P(description='surge speed relative to water per vehicle [m/s]'))
+        d('obstacles.ids', Parameter.Type.STRING_ARRAY, P(description='obstacle track ids'))
+        d('obstacles.position_ned', Parameter.Type.DOUBLE_ARRAY, P(description='3 per obstacle [m] at t=0'))
+        d('obstacles.velocity_ned', Parameter.Type.DOUBLE_ARRAY, P(description='3 per obstacle [m/s]'))
+        d('obstacles.radius_m', Parameter.Type.DOUBLE_ARRAY, P(description='cylinder radius per obstacle [m]'))
+        d('obstacles.avoidance_radius_m', Parameter.Type.DOUBLE_ARRAY,
+          P(description='avoidance radius r_o per obstacle [m]'))
+        d('obstacle_period_s', 1.0, _positive('obstacle track publish period in sim time [s]'))
+
+    def _array(self, name, default=()):
+        value = self.get_parameter(name).value
+        return list(default) if value is None else list(value)
+
+    def _read_config(self) -> dict:
+        g = lambda name: self.get_parameter(name).value  # noqa: E731
+        vehicles = list(g('vehicles'))
+        n = len(vehicles)
+        if n == 0 or len(set(vehicles)) != n or not all(vehicles):
+            raise ValueError(f'parameter vehicles: need unique, non-empty names (got {vehicles})')
+        if not g('vehicle_model_file'):
+            raise ValueError('parameter vehicle_model_file: path to a config/vehicles/*.yaml is required')
+        if g('actuation') not in ACTUATIONS:
+            raise ValueError(f'parameter actuation: {g("actuation")!r} is not one of {ACTUATIONS}')
+        if g('time_mode') not in TIME_MODES:
+            raise ValueError(f'parameter time_mode: {g("time_mode")!r} is not one of {TIME_MODES}')
+
+        def sized(name, per_vehicle):
+            values = np.array(self._array(name), dtype=float)
+            if values.size != per_vehicle * n or not np.all(np.isfinite(values)):
+                raise ValueError(f'parameter {name}: need {per_vehicle * n} finite values for {n} vehicles '
+                                 f'(got {values.size})')
+            return values.reshape(n, per_vehicle) if per_vehicle > 1 else values
+
+        ids = self._array('obstacles.ids')
+        m = len(ids)
+        obstacle_fields = {}
+        for name, per in (('obstacles.position_ned', 3), ('obstacles.velocity_ned', 3),
+                          ('obstacles.radius_m', 1), ('obstacles.avoidance_radius_m', 1)):
+            values = np.array(self._array(name, [0.0] * (per * m) if name == 'obstacles.velocity_ned' else ()),
+                              dtype=float)
+            if values.size != per * m:
+                raise ValueError(f'parameter {name}: need {per * m} values for {m} obstacles (got {values.size})')
+            obstacle_fields[name] = values.reshape(m, per) if per > 1 else values
+        rows = np.column_stack((obstacle_fields['obstacles.position_ned'], obstacle_fields['obstacles.velocity_ned'],
+                                obstacle_fields['obstacles.radius_m'],
+                                obstacle_fields['obstacles.avoidance_radius_m'])) if m else np.zeros((0, 8))
+        problem = val.check_obstacles(ids, rows)
+        if problem:
+            raise ValueError(f'parameter {problem}')
+        current = np.array(g('current_ned'), dtype=float)
+        if current.shape != (3,) or not np.all(np.isfinite(current)):
+            raise ValueError(f'parameter current_ned: need 3 finite values (got {list(current)})')
+        return dict(
+            vehicles=vehicles, vehicle_model_file=g('vehicle_model_file'), actuation=g('actuation'),
+            physics_rate_hz=g('physics_rate_hz'), state_rate_hz=g('state_rate_hz'), time_mode=g('time_mode'),
+            lockstep_timeout_s=g('lockstep_timeout_s'), startup_delay_s=g('startup_delay_s'),
+            startup_timeout_s=g('startup_timeout_s'),
+            end_time_s=max(0.0, g('end_time_s')), current_ned=current,
+            initial_position_ned=sized('initial.position_ned', 3), initial_euler_rad=sized('initial.euler_rad', 3),
+            initial_surge_mps=sized('initial.surge_mps', 1),
+            obstacles=Obstacles(tuple(ids), rows[:, :3].copy(), rows[:, 3:6].copy(), rows[:, 6].copy(),
+                                rows[:, 7].copy()),
+            obstacle_period_s=g('obstacle_period_s'))
+
+    def _on_set_parameters(self, params):
+        # The world is built at start-up; only the lockstep timeout may change while running.
+        for param in params:
+            if param.name == 'lockstep_timeout_s':
+                if not (isinstance(param.value, float) and param.value > 0):
+                    return SetParametersResult(successful=False, reason='lockstep_timeout_s must be > 0')
+                self.lockstep_timeout_s = param.value
+            else:
+                return SetParametersResult(successful=False,
+                                           reason=f'{param.name} is read at start-up; restart the simulator')
+        return SetParametersResult(successful=True)
+
+    # ---------------------------------------------------------------- commands
+    def _on_wrench(self, index: int, msg: WrenchStamped):
+        name = self.names[index]
+        topic = f'/{name}/wrench_cmd'
+        stamp_ns = cv.stamp_to_ns(msg.header.stamp)
+        force, torque = cv.wrench_to_arrays(msg)
+        problem = val.first_problem(
+            val.check_frame('header.frame_id', msg.header.frame_id, cv.body_frame(name)),
+            val.check_stamp(stamp_ns, self.last_command_ns[name], self.world.t_ns + self.state_period_ns),
+            val.check_wrench(force, torque, self.thrust_limit_n, self.moment_limit_nm))
+        if problem:
+            self.rejections.reject(topic, problem)
+            return
+        if name in self.unresponsive:
+            self.unresponsive.discard(name)   # it answers again: wait for it from the next step on
+            self.get_logger().info(f'{name}: commands are back')
+        if self.time_mode == 'lockstep' and stamp_ns != self.barrier.step_ns:
+            # Late reply to an earlier step (after a timeout): too late to use, not an error of the sender.
+            return
+        self.last_command_ns[name] = stamp_ns
+        self.world.set_command(index, cv.tau_from_wrench(force, torque))
+        if self.time_mode == 'lockstep' and self.barrier.arrive(name, stamp_ns) and self.barrier.complete:
+            self._step_lockstep()
+
+    # ---------------------------------------------------------------- lockstep
+    def _start_lockstep(self):
+        # Start the clock once every vehicle has a command publisher and its state a reader
+        # (or after startup_timeout_s, with a warning): no first step lost to discovery.
+        waited = time.monotonic() - self.created_wall
+        missing = [name for i, name in enumerate(self.names)
+                   if self.count_publishers(f'/{name}/wrench_cmd') == 0
+                   or self.odom_pubs[i].get_subscription_count() == 0]
+        if missing and waited < self.startup_timeout_s:
+            return
+        if missing:
+            self.get_logger().warning(f'starting without commands or state readers for {", ".join(missing)} '
+                                      f'after {waited:.1f} s')
+        self._start_timer.cancel()
+        self.destroy_timer(self._start_timer)
+        self._publish_state()
+
+    def _step_lockstep(self):
+        if self.finished:
+            return
+        self.world.advance(self.state_period_ns)
+        self.steps += 1
+        self._publish_state()
+
+    def _check_lockstep_timeout(self):
+        if self.finished or self.barrier.step_ns is None:
+            return
+        if time.monotonic() - self.step_opened_wall < self.lockstep_timeout_s:
+            return
+        if self.barrier.complete:
+            if self.barrier.awaited == 0:   # nobody answers at all: keep time going, slowly
+                self._step_lockstep()
+            return
+        missing = self.barrier.missing()
+        for name in missing:
+            self.late_commands[name] += 1
+        # Do not wait for them again until they answer: one timeout per outage, not per step.
+        self.unresponsive.update(missing)
+        self.get_logger().warning(
+            f'no command stamped {self.world.t_s:.2f} s from {", ".join(missing)} within '
+            f'{self.lockstep_timeout_s:g} s; holding their last command until they answer again')
+        self._step_lockstep()
+
+    # ---------------------------------------------------------------- real time
+    def _realtime_tick(self):
+        now = time.monotonic()
+        if self.wall_start is None:
+            self.wall_start = now
+            self._publish_state()
+            return
+        due_steps = int((now - self.wall_start) * NS_PER_S // self.state_period_ns)
+        while self.steps < due_steps and not self.finished:
+            self.world.advance(self.state_period_ns)
+            self.steps += 1
+            if self.steps < due_steps:
+                continue
+            self._publish_state()
+
+    # ---------------------------------------------------------------- output
+    def _publish_state(self):
+        world = self.world
+        t_ns = world.t_ns
+        stamp = cv.ns_to_stamp(t_ns)
+        clock = ClockMsg()
+        clock.clock = stamp
+        self.clock_pub.publish(clock)
+        if self.last_obstacle_ns is None or t_ns - self.last_obstacle_ns >= self.obstacle_period_ns:
+            self.last_obstacle_ns = t_ns
+            self.obstacle_pub.publish(cv.array_to_obstacles(t_ns, world.obstacles.ids, world.obstacle_rows()))
+        if self.last_diag_ns is None or t_ns - self.last_diag_ns >= NS_PER_S:
+            self.last_diag_ns = t_ns
+            self._publish_diagnostics(stamp)
+        eta, q, nu, omega = world.odometry_arrays()
+        nu_r, omega_r = world.water_velocity_arrays()
+        if self.end_time_ns and t_ns >= self.end_time_ns:
+            self.finished = True
+        self.barrier.open(t_ns, skip=self.unresponsive)
+        self.step_opened_wall = time.monotonic()
+        for i, name in enumerate(self.names):
+            self.odom_pubs[i].publish(cv.arrays_to_odometry(name, t_ns, eta[i], q[i], nu[i], omega[i],
+                                                            self.odom_msgs[i]))
+            self.water_pubs[i].publish(cv.arrays_to_twist(name, t_ns, nu_r[i], omega_r[i], self.water_msgs[i]))
+        if self.finished:
+            self.get_logger().info(f'end time {t_ns / NS_PER_S:g} s reached; holding the final state')
+
+    def _publish_diagnostics(self, stamp):
+        stats = self.world.stats
+        statuses = []
+        for i, name in enumerate(self.names):
+            level = diag.WARN if self.late_commands[name] else diag.OK
+            message = f'{self.late_commands[name]} late commands' if self.late_commands[name] else 'ok'
+            statuses.append(diag.make_status(
+                f'fleet_sim: {name} actuators', name, level, message, [
+                    ('commands', stats.updates[i]),
+                    ('thrust saturated', stats.saturated[i, 0]),
+                    ('pitch moment saturated', stats.saturated[i, 1]),
+                    ('yaw moment saturated', stats.saturated[i, 2]),
+                    ('saturated time [s]', f'{stats.saturated_time_s[i]:.2f}'),
+                    ('max excess thrust [N]', f'{stats.max_excess[i, 0]:.3g}'),
+                    ('max excess moments [N m]', f'{max(stats.max_excess[i, 1:]):.3g}'),
+                    ('late commands', self.late_commands[name])]))
+        rejected = self.rejections.total
+        statuses.append(diag.make_status(
+            'fleet_sim: inputs', 'fleet_sim', diag.WARN if rejected else diag.OK,
+            f'{rejected} rejected messages' if rejected else 'ok',
+            [('sim time [s]', f'{self.world.t_s:.2f}'), ('time mode', self.time_mode),
+             *self.rejections.key_values()]))
+        self.diag_pub.publish(diag.make_array(stamp, statuses))
+
+
+def main(args=None):
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = FleetSimNode()
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except (ValueError, OSError) as err:
+        # A bad parameter or parameter file: one clear line, exit code 2, no traceback.
+        print(f'fleet_sim: invalid configuration: {err}', file=sys.stderr)
+        sys.exit(2)
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == '__main__':
+    main()

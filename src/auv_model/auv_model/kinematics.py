@@ -1,0 +1,28 @@
+"""Hand-point kinematics (paper eq. (16)), shared by the controller and the supervisor.
+
+x1 = eta + R L,  L = [h, 0, 0]: the hand point, h metres ahead of the body origin.
+Its velocity is R (nu + omega x L) for any body velocity nu: with the ground-referenced
+nu from odometry this is dx1/dt (what the supervisor needs); with the water-relative
+nu_r it is x2 (what the hand-position controller linearizes), so dx1/dt = x2 + V_c (17a).
+"""
+from __future__ import annotations
+
+import numpy as np
+
+
+def hand_point_and_velocity(R_ned_body, eta_ned, nu_body, omega_body, h: float):
+    """(n,3,3), (n,3), (n,3), (n,3), h -> hand position (n,3), hand velocity (n,3), in world_ned."""
+    R = np.asarray(R_ned_body, dtype=float)
+    omega = np.asarray(omega_body, dtype=float)
+    x1 = np.asarray(eta_ned, dtype=float) + h * R[:, :, 0]
+    # omega x [h, 0, 0] = h [0, r, -q]
+    v_body = np.array(nu_body, dtype=float)
+    v_body[:, 1] += h * omega[:, 2]
+    v_body[:, 2] -= h * omega[:, 1]
+    return x1, np.einsum('nij,nj->ni', R, v_body)
+
+
+def body_origin_from_hand(R_ned_body, x1_ned, h: float):
+    """Inverse of the position transform: eta = x1 - R L."""
+    R = np.asarray(R_ned_body, dtype=float)
+    return np.asarray(x1_ned, dtype=float) - h * R[:, :, 0]

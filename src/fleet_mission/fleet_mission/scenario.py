@@ -1,0 +1,504 @@
+"""Scenario files: the schema (type, range and meaning of every field), validation, and
+the ROS parameter files each node gets. ROS-free.
+
+A scenario is validated completely before any process starts; the first problem raises
+``ScenarioError`` whose message names the field (``vehicles.count``,
+``environment.obstacles[0].radius_m``, ...) and what is allowed. ``fleet_mission`` exits
+with code 2 on it.
+"""
+from __future__ import annotations
+
+import copy
+import dataclasses
+import math
+import re
+from pathlib import Path
+from typing import Any, Callable, Dict, List, Mapping, Optional, Sequence, Tuple
+
+import numpy as np
+import yaml
+
+REQUIRED = object()
+_NAME_RE = re.compile(r'^[A-Za-z][A-Za-z0-9_]*$')
+
+
+class ScenarioError(ValueError):
+    """An invalid scenario; the message starts with the offending field."""
+
+
+@dataclasses.dataclass(frozen=True)
+class Field:
+    kind: str                      # float, int, bool, str, choice, vec3, vec3_list, str_list, obstacles, path
+    default: Any
+    meaning: str
+    low: Optional[float] = None    # numeric range, inclusive
+    high: Optional[float] = None
+    choices: Tuple[str, ...] = ()
+    nullable: bool = False
+
+
+def F(low, high, default, meaning, nullable=False):
+    return Field('float', default, meaning, low, high, nullable=nullable)
+
+
+# The schema. Every leaf is a Field; nested dicts are sections. Units are in the names.
+SCHEMA: Dict[str, Any] = {
+    'name': Field('str', REQUIRED, 'scenario name (output folder default, report title)'),
+    'description': Field('str', '', 'free text'),
+    'vehicles': {
+        'count': Field('int', REQUIRED, 'number of vehicles n', 1, 100),
+        'names': Field('str_list', None, 'vehicle names = topic namespaces (default auv0..auv<n-1>)'),
+        'model': Field('str', '../vehicles/lauv_nominal.yaml',
+                       'plant parameter file for the simulator (relative to the scenario file)'),
+        'controller_model': Field('str', None, 'parameter file the controllers assume (default: model)'),
+        'actuation': Field('choice', 'moments', "actuators: 'moments' (pure moments) or 'fins' "
+                           '(fin side forces in plant and controller)', choices=('moments', 'fins')),
+        'hand_length_m': F(0.2, 10.0, 1.0, 'hand length h [m] of every vehicle'),
+        'controllers_per_process': Field('int', 1, 'hand-position controller nodes hosted per process',
+                                         1, 100),
+    },
+    'initial': {
+        'barycenter_ned': Field('vec3', REQUIRED, 'initial barycenter of the hand points [m], world_ned'),
+        'hand_offsets_ned': Field('vec3_list', REQUIRED,
+                                  'initial hand positions relative to the barycenter [m], one per vehicle'),
+        'heading_deg': F(-180.0, 180.0, 0.0, 'initial heading of every vehicle [deg] (level attitude)'),
+        'surge_mps': F(0.0, 3.0, 1.0, 'initial surge speed relative to water [m/s]'),
+    },
+    'environment': {
+        'current_ned': Field('vec3', [0.0, 0.0, 0.0], 'constant irrotational current [m/s], world_ned', 0.0, 2.0),
+        'obstacles': Field('obstacles', [], 'vertical cylinders: id, position_ned [m], velocity_ned [m/s], '
+                           'radius_m, avoidance_radius_m (r_o)'),
+    },
+    'path': Field('path', REQUIRED, "desired path: {type: spiral|straight|ellipse|helix, <parameters>}"),
+    'formation': {
+        'offsets_path': Field('vec3_list', REQUIRED,
+                              'formation slots p_f,i in the formation frame [m], one per vehicle, sum zero'),
+    },
+    'supervisor': {
+        'rate_hz': F(0.5, 100.0, 10.0, 'NSB update rate [Hz] (<= simulation.state_rate_hz)'),
+        'd_colav_m': F(0.1, 1000.0, 10.0, 'inter-vehicle collision avoidance distance d_COLAV [m]'),
+        'u_los_mps': F(0.05, 3.0, 1.0, 'path-following speed U_LOS [m/s]'),
+        'lookahead_m': F(0.5, 1000.0, 15.0, 'LOS look-ahead Delta_0 [m]'),
+        'k_xi': F(0.0, 100.0, 0.5, 'path-parameter gain k_xi'),
+        'max_vertical_speed_mps': F(0.0, 3.0, 0.0, 'vertical LOS speed limit [m/s], 0 = off'),
+        'state_timeout_s': F(0.05, 60.0, 1.0, 'odometry older than this flags a vehicle stale [s]'),
+        'gains': {
+            'lambda_p1': F(1e-6, 100.0, 0.5, 'COLAV stiffness'),
+            'lambda_d1': F(1e-6, 100.0, 1.41, 'COLAV damping'),
+            'lambda_p2': F(1e-6, 100.0, 0.25, 'formation stiffness'),
+            'lambda_d2': F(1e-6, 100.0, 0.5, 'formation damping'),
+            'v2_max': F(1e-6, 100.0, 0.25, 'formation saturation'),
+            'lambda_p3': F(1e-6, 100.0, 0.5, 'path velocity gain'),
+            'lambda_i3': F(1e-6, 100.0, 0.0625, 'path integral gain'),
+        },
+        'obstacle_avoidance': {
+            'alpha_min_deg': F(0.01, 89.9, 20.0, 'activation cone angle alpha_min [deg]'),
+            'cone_profile': Field('choice', 'c1', "cone angle law: 'c1' (smooth) or 'paper' (asin)",
+                                  choices=('c1', 'paper')),
+            'blend_m': F(0.001, 100.0, 2.0, 'c1 profile blend width [m]'),
+            'exit_margin_deg': F(0.0, 45.0, 5.0, 'hysteresis on leaving the cone [deg]'),
+        },
+    },
+    'controller': {
+        'mu_timeout_s': F(0.01, 60.0, 1.0, 'mu older than this -> failsafe output [s]'),
+        'failsafe_thrust_n': F(0.0, 20.0, 0.0, 'thrust in failsafe [N]'),
+        'observer': {
+            'enabled': Field('bool', False, 'disturbance observer on the hand acceleration'),
+            'time_constant_s': F(0.05, 100.0, 1.0, 'observer low-pass time constant [s]'),
+            'max_accel_mps2': F(0.0, 10.0, 0.2, 'observer estimate bound [m/s^2]'),
+        },
+    },
+    'simulation': {
+        'time_mode': Field('choice', 'lockstep', "'lockstep' (deterministic, fast) or 'realtime'",
+                           choices=('lockstep', 'realtime')),
+        'physics_rate_hz': F(10.0, 2000.0, 100.0, 'RK4 rate [Hz]'),
+        'state_rate_hz': F(0.5, 200.0, 10.0, 'state publish rate = lockstep step [Hz]'),
+        'lockstep_timeout_s': F(0.05, 60.0, 2.0, 'wall time to wait for a missing command [s]'),
+    },
+    'mission': {
+        'duration_s': F(0.1, 1e6, REQUIRED, 'sim time limit [s]'),
+        'end_xi': F(-1e9, 1e9, None, 'stop when the path parameter reaches this (null = time limit only)',
+                    nullable=True),
+        'record': Field('bool', True, 'record a rosbag2 (MCAP) of the mission'),
+        'wall_timeout_s': F(1.0, 1e6, None, 'abort if the mission takes longer than this wall time '
+                            '(null = 10 x duration_s + 120)', nullable=True),
+    },
+}
+
+OBSTACLE_FIELDS = {
+    'id': Field('str', REQUIRED, 'unique obstacle id'),
+    'position_ned': Field('vec3', REQUIRED, 'axis point at t=0 [m]'),
+    'velocity_ned': Field('vec3', [0.0, 0.0, 0.0], 'constant velocity [m/s]', 0.0, 20.0),
+    'radius_m': F(1e-3, 1e4, REQUIRED, 'physical radius [m]'),
+    'avoidance_radius_m': F(1e-3, 1e4, REQUIRED, 'avoidance radius r_o [m] (>= radius_m)'),
+}
+
+
+# ------------------------------------------------------------------ field checks
+def _fail(where: str, text: str):
+    raise ScenarioError(f'{where}: {text}')
+
+
+def _number(where: str, value: Any, spec: Field, integer=False) -> Any:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        _fail(where, f'expected {"an integer" if integer else "a number"}, got {value!r}')
+    if integer and not float(value).is_integer():
+        _fail(where, f'expected an integer, got {value!r}')
+    if not math.isfinite(value):
+        _fail(where, f'must be finite, got {value!r}')
+    if spec.low is not None and not (spec.low <= value <= spec.high):
+        _fail(where, f'{value!r} is outside the allowed range [{spec.low:g}, {spec.high:g}] ({spec.meaning})')
+    return int(value) if integer else float(value)
+
+
+def _vec3(where: str, value: Any, limit: Optional[float] = None) -> List[float]:
+    if not isinstance(value, (list, tuple)) or len(value) != 3:
+        _fail(where, f'expected a list of 3 numbers [x, y, z], got {value!r}')
+    out = []
+    for k, c in enumerate(value):
+        if isinstance(c, bool) or not isinstance(c, (int, float)) or not math.isfinite(c):
+            _fail(f'{where}[{k}]', f'expected a finite number, got {c!r}')
+        out.append(float(c))
+    if limit is not None and np.linalg.norm(out) > limit:
+        _fail(where, f'magnitude {np.linalg.norm(out):.3g} exceeds {limit:g}')
+    return out
+
+
+def _check_field(where: str, value: Any, spec: Field) -> Any:
+    if value is None and spec.nullable:
+        return None
+    kind = spec.kind
+    if kind == 'float':
+        return _number(where, value, spec)
+    if kind == 'int':
+        return _number(where, value, spec, integer=True)
+    if kind == 'bool':
+        if not isinstance(value, bool):
+            _fail(where, f'expected true or false, got {value!r}')
+        return value
+    if kind == 'str':
+        if not isinstance(value, str):
+            _fail(where, f'expected a string, got {value!r}')
+        return value
+    if kind == 'choice':
+        if value not in spec.choices:
+            _fail(where, f'{value!r} is not one of {list(spec.choices)}')
+        return value
+    if kind == 'vec3':
+        return _vec3(where, value, spec.high)
+    if kind == 'vec3_list':
+        if not isinstance(value, (list, tuple)) or not value:
+            _fail(where, f'expected a non-empty list of [x, y, z] entries, got {value!r}')
+        return [_vec3(f'{where}[{k}]', v) for k, v in enumerate(value)]
+    if kind == 'str_list':
+        if not isinstance(value, (list, tuple)) or not all(isinstance(v, str) for v in value):
+            _fail(where, f'expected a list of strings, got {value!r}')
+        return list(value)
+    if kind == 'obstacles':
+        if not isinstance(value, (list, tuple)):
+            _fail(where, f'expected a list of obstacles, got {value!r}')
+        return [_check_section(f'{where}[{k}]', item, OBSTACLE_FIELDS) for k, item in enumerate(value)]
+    if kind == 'path':
+        return _check_path(where, value)
+    raise AssertionError(kind)
+
+
+def _check_section(where: str, data: Any, schema: Mapping[str, Any]) -> Dict[str, Any]:
+    prefix = f'{where}.' if where else ''
+    if data is None:
+        data = {}
+    if not isinstance(data, Mapping):
+        _fail(where or 'scenario', f'expected a mapping, got {data!r}')
+    for key in data:
+        if key not in schema:
+            _fail(f'{prefix}{key}', f'unknown field (allowed here: {", ".join(schema)})')
+    out = {}
+    for key, spec in schema.items():
+        name = f'{prefix}{key}'
+        if isinstance(spec, dict):
+            out[key] = _check_section(name, data.get(key), spec)
+            continue
+        if key not in data:
+            if spec.default is REQUIRED:
+                _fail(name, f'required field is missing ({spec.meaning})')
+            out[key] = copy.deepcopy(spec.default)
+            continue
+        out[key] = _check_field(name, data[key], spec)
+    return out
+
+
+def _check_path(where: str, value: Any) -> Dict[str, Any]:
+    from nsb_controller.paths import path_from_config  # one definition of the path types
+    if not isinstance(value, Mapping):
+        _fail(where, f"expected a mapping with a 'type' key, got {value!r}")
+    try:
+        path_from_config(dict(value))
+    except (ValueError, TypeError) as err:
+        text = str(err)
+        if text.startswith('path.'):
+            text = text[len('path.'):]
+            field, _, rest = text.partition(' ')
+            _fail(f'{where}.{field}', rest)
+        _fail(where, text)
+    return dict(value)
+
+
+# ------------------------------------------------------------------ whole-scenario checks
+@dataclasses.dataclass
+class Scenario:
+    data: Dict[str, Any]                  # validated, defaults filled in
+    source: Optional[Path]                # the file it came from
+    vehicle_names: List[str]
+    model_file: Path
+    controller_model_file: Path
+
+    @property
+    def name(self) -> str:
+        return self.data['name']
+
+    @property
+    def n(self) -> int:
+        return len(self.vehicle_names)
+
+    def initial_hand_positions(self) -> np.ndarray:
+        init = self.data['initial']
+        return np.asarray(init['barycenter_ned']) + np.asarray(init['hand_offsets_ned'])
+
+    def initial_body_positions(self) -> np.ndarray:
+        """eta = x1 - R L with a level attitude at the initial heading."""
+        yaw = math.radians(self.data['initial']['heading_deg'])
+        h = self.data['vehicles']['hand_length_m']
+        return self.initial_hand_positions() - h * np.array([math.cos(yaw), math.sin(yaw), 0.0])
+
+
+def _resolve(base: Optional[Path], where: str, value: str) -> Path:
+    path = Path(value)
+    if not path.is_absolute() and base is not None:
+        path = base / path
+    path = path.resolve()
+    if not path.is_file():
+        _fail(where, f'file {value!r} not found (resolved to {path})')
+    try:
+        from auv_model.params import load_params
+        load_params(path)
+    except ValueError as err:
+        _fail(where, f'{path.name}: {err}')
+    return path
+
+
+def validate(data: Any, source: Optional[Path] = None) -> Scenario:
+    """Check every field and the cross-field rules; fill defaults. Raises ScenarioError."""
+    checked = _check_section('', data, SCHEMA)
+    vehicles = checked['vehicles']
+    n = vehicles['count']
+    names = vehicles['names'] if vehicles['names'] is not None else [f'auv{k}' for k in range(n)]
+    if len(names) != n:
+        _fail('vehicles.names', f'{len(names)} names for vehicles.count = {n}')
+    for k, name in enumerate(names):
+        if not _NAME_RE.match(name):
+            _fail(f'vehicles.names[{k}]', f'{name!r} is not a valid ROS name (letters, digits, _; '
+                  'starting with a letter)')
+    if len(set(names)) != n:
+        dup = sorted({x for x in names if names.count(x) > 1})
+        _fail('vehicles.names', f'duplicate vehicle names {dup}')
+    base = source.parent if source is not None else None
+    model = _resolve(base, 'vehicles.model', vehicles['model'])
+    controller_model = (_resolve(base, 'vehicles.controller_model', vehicles['controller_model'])
+                        if vehicles['controller_model'] else model)
+
+    init = checked['initial']
+    if len(init['hand_offsets_ned']) != n:
+        _fail('initial.hand_offsets_ned', f'{len(init["hand_offsets_ned"])} entries for vehicles.count = {n}')
+    offsets = np.asarray(checked['formation']['offsets_path'], dtype=float)
+    if len(offsets) != n:
+        _fail('formation.offsets_path', f'{len(offsets)} entries for vehicles.count = {n}')
+    if np.linalg.norm(offsets.sum(axis=0)) > 1e-6:
+        _fail('formation.offsets_path', f'offsets must sum to zero (they sum to {offsets.sum(axis=0).tolist()})')
+    for i in range(n):
+        for j in range(i + 1, n):
+            if np.linalg.norm(offsets[i] - offsets[j]) < 1e-9:
+                _fail('formation.offsets_path', f'slots {i} and {j} are the same point {offsets[i].tolist()}')
+
+    obstacles = checked['environment']['obstacles']
+    ids = [o['id'] for o in obstacles]
+    for k, obstacle in enumerate(obstacles):
+        where = f'environment.obstacles[{k}]'
+        if not obstacle['id']:
+            _fail(f'{where}.id', 'must not be empty')
+        if ids.count(obstacle['id']) > 1:
+            _fail(f'{where}.id', f'duplicate obstacle id {obstacle["id"]!r}')
+        if obstacle['avoidance_radius_m'] < obstacle['radius_m']:
+            _fail(f'{where}.avoidance_radius_m',
+                  f'{obstacle["avoidance_radius_m"]:g} is smaller than radius_m {obstacle["radius_m"]:g}')
+
+    sim = checked['simulation']
+    ratio = sim['physics_rate_hz'] / sim['state_rate_hz']
+    if abs(ratio - round(ratio)) > 1e-9:
+        _fail('simulation.state_rate_hz', f'physics_rate_hz / state_rate_hz = {ratio:g} must be a whole number')
+    if checked['supervisor']['rate_hz'] > sim['state_rate_hz'] + 1e-9:
+        _fail('supervisor.rate_hz', f'{checked["supervisor"]["rate_hz"]:g} Hz is faster than '
+              f'simulation.state_rate_hz {sim["state_rate_hz"]:g} Hz')
+
+    scenario = Scenario(checked, source, names, model, controller_model)
+    hands = scenario.initial_hand_positions()
+    bodies = scenario.initial_body_positions()
+    for k, obstacle in enumerate(obstacles):
+        center = np.asarray(obstacle['position_ned'][:2])
+        for i in range(n):
+            for label, point in (('hand', hands[i]), ('body', bodies[i])):
+                if np.linalg.norm(point[:2] - center) < obstacle['radius_m']:
+                    _fail(f'environment.obstacles[{k}]',
+                          f'obstacle {obstacle["id"]!r} overlaps the start of {names[i]} ({label} point '
+                          f'{point.round(2).tolist()} is inside radius {obstacle["radius_m"]:g} m)')
+    for i in range(n):
+        for j in range(i + 1, n):
+            if np.linalg.norm(hands[i] - hands[j]) < 1e-3:
+                _fail('initial.hand_offsets_ned', f'{names[i]} and {names[j]} start at the same point')
+    # The supervisor core validates the rest (path regularity, gains) the same way it will at run time.
+    try:
+        from nsb_controller.parameters import mission_config_from_parameters
+        mission_config_from_parameters(supervisor_parameters(scenario))
+    except ValueError as err:
+        _fail('supervisor', str(err))
+    return scenario
+
+
+def load(path) -> Scenario:
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except OSError as err:
+        raise ScenarioError(f'scenario: cannot read {path}: {err.strerror}') from None
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as err:
+        raise ScenarioError(f'scenario: {path} is not valid YAML: {err}') from None
+    return validate(data, path.resolve())
+
+
+# ------------------------------------------------------------------ node parameters
+def _flat_path(path_cfg: Mapping[str, Any]) -> Dict[str, Any]:
+    out = {}
+    for key, value in path_cfg.items():
+        if isinstance(value, (list, tuple)):
+            value = [float(v) for v in value]
+        elif isinstance(value, bool):
+            pass
+        elif isinstance(value, int) and key != 'direction':
+            value = float(value)
+        out[f'path.{key}'] = value
+    return out
+
+
+def supervisor_parameters(scenario: Scenario) -> Dict[str, Any]:
+    d = scenario.data
+    sup = d['supervisor']
+    oa = sup['obstacle_avoidance']
+    params = {
+        'vehicles': list(scenario.vehicle_names),
+        'hand_length_m': d['vehicles']['hand_length_m'],
+        'rate_hz': sup['rate_hz'],
+        'state_timeout_s': sup['state_timeout_s'],
+        'formation.offsets_path': [float(c) for row in d['formation']['offsets_path'] for c in row],
+        'd_colav_m': sup['d_colav_m'],
+        'u_los_mps': sup['u_los_mps'],
+        'lookahead_m': sup['lookahead_m'],
+        'k_xi': sup['k_xi'],
+        'max_vertical_speed_mps': sup['max_vertical_speed_mps'],
+        'obstacle_avoidance.alpha_min_deg': oa['alpha_min_deg'],
+        'obstacle_avoidance.cone_profile': oa['cone_profile'],
+        'obstacle_avoidance.blend_m': oa['blend_m'],
+        'obstacle_avoidance.recovery_slope_rad_per_m': 0.1,
+        'obstacle_avoidance.exit_margin_deg': oa['exit_margin_deg'],
+        'obstacle_avoidance.alpha_margin_deg': 2.0,
+        'xi0': math.nan,
+    }
+    params.update({f'gains.{k}': v for k, v in sup['gains'].items()})
+    params.update(_flat_path(d['path']))
+    return params
+
+
+def simulator_parameters(scenario: Scenario) -> Dict[str, Any]:
+    d = scenario.data
+    sim = d['simulation']
+    n = scenario.n
+    yaw = math.radians(d['initial']['heading_deg'])
+    obstacles = d['environment']['obstacles']
+    params = {
+        'vehicles': list(scenario.vehicle_names),
+        'vehicle_model_file': str(scenario.model_file),
+        'actuation': d['vehicles']['actuation'],
+        'physics_rate_hz': sim['physics_rate_hz'],
+        'state_rate_hz': sim['state_rate_hz'],
+        'time_mode': sim['time_mode'],
+        'lockstep_timeout_s': sim['lockstep_timeout_s'],
+        'end_time_s': d['mission']['duration_s'],
+        'current_ned': list(d['environment']['current_ned']),
+        'initial.position_ned': [float(c) for row in scenario.initial_body_positions() for c in row],
+        'initial.euler_rad': [c for _ in range(n) for c in (0.0, 0.0, yaw)],
+        'initial.surge_mps': [d['initial']['surge_mps']] * n,
+    }
+    if obstacles:  # ROS parameter files cannot type an empty list: leave them out when empty
+        params.update({
+            'obstacles.ids': [o['id'] for o in obstacles],
+            'obstacles.position_ned': [c for o in obstacles for c in o['position_ned']],
+            'obstacles.velocity_ned': [c for o in obstacles for c in o['velocity_ned']],
+            'obstacles.radius_m': [o['radius_m'] for o in obstacles],
+            'obstacles.avoidance_radius_m': [o['avoidance_radius_m'] for o in obstacles],
+        })
+    return params
+
+
+def controller_parameters(scenario: Scenario) -> Dict[str, Any]:
+    d = scenario.data
+    ctrl = d['controller']
+    return {
+        'vehicle_model_file': str(scenario.controller_model_file),
+        'hand_length_m': d['vehicles']['hand_length_m'],
+        'actuation': d['vehicles']['actuation'],
+        'time_mode': d['simulation']['time_mode'],
+        'mu_timeout_s': ctrl['mu_timeout_s'],
+        'failsafe_thrust_n': ctrl['failsafe_thrust_n'],
+        'observer.enabled': ctrl['observer']['enabled'],
+        'observer.time_constant_s': ctrl['observer']['time_constant_s'],
+        'observer.max_accel_mps2': ctrl['observer']['max_accel_mps2'],
+    }
+
+
+def write_params_file(path: Path, parameters: Mapping[str, Any], use_sim_time: bool) -> Path:
+    """A ROS 2 parameter file whose ``/**`` block applies to every node of the process."""
+    params = dict(parameters)
+    params['use_sim_time'] = use_sim_time
+
+    def clean(value):
+        if isinstance(value, float) and math.isnan(value):
+            return '.nan'
+        return value
+
+    body = {'/**': {'ros__parameters': {k: clean(v) for k, v in params.items()}}}
+    text = yaml.safe_dump(body, sort_keys=False, default_flow_style=None)
+    text = text.replace("'.nan'", '.nan')
+    path.write_text(text)
+    return path
+
+
+def describe_schema() -> str:
+    """The schema as text (``fleet_mission schema``): every field, its type, range, default, meaning."""
+    lines: List[str] = []
+
+    def walk(prefix: str, schema: Mapping[str, Any]):
+        for key, spec in schema.items():
+            name = f'{prefix}{key}'
+            if isinstance(spec, dict):
+                walk(f'{name}.', spec)
+                continue
+            kind = spec.kind
+            if spec.low is not None and kind in ('float', 'int'):
+                kind += f' in [{spec.low:g}, {spec.high:g}]'
+            if spec.choices:
+                kind += f' one of {list(spec.choices)}'
+            default = 'required' if spec.default is REQUIRED else f'default {spec.default!r}'
+            lines.append(f'{name:48s} {kind}; {default}. {spec.meaning}')
+    walk('', SCHEMA)
+    walk('environment.obstacles[k].', OBSTACLE_FIELDS)
+    return '\n'.join(lines)

@@ -1,0 +1,59 @@
+"""Helpers for ROS integration tests: parameter files and an in-test rclpy node that plays
+the part of other processes (controllers answering the simulator, odometry sources...)."""
+from __future__ import annotations
+
+import time
+from pathlib import Path
+from typing import Callable, Dict, List, Optional
+
+import numpy as np
+import yaml
+
+REPO = Path(__file__).resolve().parents[1]
+NOMINAL = REPO / 'config' / 'vehicles' / 'lauv_nominal.yaml'
+VSIM = REPO / 'config' / 'vehicles' / 'lauv_vsim.yaml'
+
+
+def params_file(path: Path, node: str, params: Dict) -> Path:
+    path.write_text(yaml.safe_dump({node: {'ros__parameters': params}}, default_flow_style=None))
+    return path
+
+
+def spin_until(executor, predicate: Callable[[], bool], timeout_s: float, step_s: float = 0.02,
+               watch=()) -> bool:
+    """Spin until predicate() holds; give up early when a watched process has died."""
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        if predicate():
+            return True
+        if any(proc.poll() is not None for proc in watch):
+            return predicate()
+        executor.spin_once(timeout_sec=step_s)
+    return predicate()
+
+
+def make_node(context, name: str):
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    node = rclpy.create_node(name, context=context)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+    return node, executor
+
+
+class OdomLog:
+    """Collect odometry arrays per vehicle keyed by stamp."""
+
+    def __init__(self):
+        self.by_vehicle: Dict[str, Dict[int, tuple]] = {}
+
+    def add(self, vehicle: str, msg):
+        from fleet_common import conversions as cv
+        self.by_vehicle.setdefault(vehicle, {})[cv.stamp_to_ns(msg.header.stamp)] = cv.odometry_to_arrays(msg)
+
+    def count(self, vehicle: str) -> int:
+        return len(self.by_vehicle.get(vehicle, {}))
+
+    def series(self, vehicle: str) -> np.ndarray:
+        items = sorted(self.by_vehicle[vehicle].items())
+        return np.array([np.concatenate([[t], *arrays]) for t, arrays in items])

@@ -1,0 +1,153 @@
+"""auv_fleet_sim as its own process: lockstep stepping, odometry against the model,
+obstacle tracks, rejection of bad commands, bit-identical repeat runs."""
+import numpy as np
+import pytest
+
+from harness import NOMINAL, OdomLog, make_node, params_file, spin_until
+
+pytestmark = pytest.mark.ros
+
+NAMES = ['auv0', 'auv1']
+INITIAL = [0.0, 0.0, 10.0, 0.0, 30.0, 12.0]
+OBSTACLE = dict(ids=['drifter'], position_ned=[50.0, 10.0, 0.0], velocity_ned=[0.5, -0.25, 0.0],
+                radius_m=[5.0], avoidance_radius_m=[12.0])
+
+
+def sim_params(tmp_path, **overrides):
+    params = {
+        'vehicles': NAMES, 'vehicle_model_file': str(NOMINAL), 'physics_rate_hz': 100.0,
+        'state_rate_hz': 10.0, 'time_mode': 'lockstep', 'current_ned': [0.0, 0.25, 0.05],
+        'initial.position_ned': INITIAL, 'initial.euler_rad': [0.0, 0.0, 0.0, 0.0, 0.0, 0.3],
+        'initial.surge_mps': [1.0, 1.2], 'startup_delay_s': 0.2, 'lockstep_timeout_s': 1.0,
+        **{f'obstacles.{k}': v for k, v in OBSTACLE.items()}}
+    params.update(overrides)
+    return params_file(tmp_path / 'sim.yaml', 'fleet_sim', params)
+
+
+def run_lockstep(procs, context, tmp_path, steps, command, name='sim', **overrides):
+    """Start the simulator, answer each state with command(vehicle_index, odom arrays), log odometry."""
+    from fleet_common import conversions as cv
+    from fleet_common.qos import COMMAND_QOS, LATCHED_QOS, STATE_QOS
+    from geometry_msgs.msg import WrenchStamped
+    from nav_msgs.msg import Odometry
+    from fleet_msgs.msg import ObstacleTrackArray
+
+    node, executor = make_node(context, f'responder_{name}')
+    log, obstacles = OdomLog(), []
+    pubs = [node.create_publisher(WrenchStamped, f'/{v}/wrench_cmd', COMMAND_QOS) for v in NAMES]
+
+    def on_odom(i, msg):
+        log.add(NAMES[i], msg)
+        t_ns = cv.stamp_to_ns(msg.header.stamp)
+        pubs[i].publish(cv.arrays_to_wrench(NAMES[i], t_ns, command(i, cv.odometry_to_arrays(msg))))
+
+    for i, v in enumerate(NAMES):
+        node.create_subscription(Odometry, f'/{v}/odom', lambda m, i=i: on_odom(i, m), STATE_QOS)
+    node.create_subscription(ObstacleTrackArray, '/obstacles', obstacles.append, LATCHED_QOS)
+    sim = procs.start_node(name, 'auv_fleet_sim', 'fleet_sim',
+                           ['--params-file', str(sim_params(tmp_path, **overrides))])
+    ok = spin_until(executor, lambda: min(log.count(v) for v in NAMES) >= steps, timeout_s=60, watch=[sim])
+    assert sim.poll() is None, sim.log_tail()
+    assert ok, f'only {[log.count(v) for v in NAMES]} states in 60 s: {sim.log_tail()}'
+    procs.stop(sim)
+    node.destroy_node()
+    return log, obstacles, sim
+
+
+def test_odometry_matches_the_model_and_obstacles_move(procs, ros_in_test, tmp_path):
+    from auv_model.lauv import LauvModel, rotation_matrices
+    from auv_model.params import load_params
+    from auv_fleet_sim.world import initial_fleet_state
+
+    tau = np.array([[6.0, 0.3, -0.2], [3.0, -0.1, 0.15]])
+    log, obstacles, _ = run_lockstep(procs, ros_in_test, tmp_path, 31, lambda i, odom: tau[i])
+    model = LauvModel(load_params(NOMINAL))
+    state = initial_fleet_state(np.reshape(INITIAL, (2, 3)), [[0, 0, 0], [0, 0, 0.3]], [1.0, 1.2])
+    current = np.array([0.0, 0.25, 0.05])
+    for k in range(30):  # state k published at t = 0.1 k; the command for k acts on [t_k, t_k+1]
+        for i, v in enumerate(NAMES):
+            t_ns = k * 100_000_000
+            eta, q, nu, omega = log.by_vehicle[v][t_ns]
+            np.testing.assert_allclose(eta, state.eta_ned[i], atol=1e-9)
+            np.testing.assert_allclose(q, state.q_ned_body[i], atol=1e-9)
+            R = rotation_matrices(state.q_ned_body[i:i + 1])[0]
+            np.testing.assert_allclose(nu, state.nu_r_body[i] + R.T @ current, atol=1e-9)  # ground-referenced
+            np.testing.assert_allclose(omega, state.omega_body[i], atol=1e-9)
+        state = model.rk4_substeps(state, model.clip_inputs(tau, state.nu_r_body[:, 0])[0], 0.01, 10, current,
+                                   'moments')
+    assert obstacles, 'no obstacle tracks received'
+    from fleet_common import conversions as cv
+    last = obstacles[-1]
+    ids, rows = cv.obstacles_to_array(last)
+    t = cv.stamp_to_ns(last.header.stamp) * 1e-9
+    assert ids == ['drifter'] and last.header.frame_id == 'world_ned'
+    np.testing.assert_allclose(rows[0, :3], np.array([50.0, 10.0, 0.0]) + np.array([0.5, -0.25, 0.0]) * t)
+    np.testing.assert_allclose(rows[0, 3:], [0.5, -0.25, 0.0, 5.0, 12.0])
+
+
+def test_two_lockstep_runs_are_bit_identical(procs, ros_in_test, tmp_path):
+    def steer(i, odom):  # a state-dependent command, so any timing dependence would show
+        eta, q, nu, omega = odom
+        yaw = np.arctan2(2 * (q[0] * q[3] + q[1] * q[2]), 1 - 2 * (q[2] ** 2 + q[3] ** 2))
+        return np.array([4.0 + 2.0 * np.sin(eta[1] * 0.1), -0.5 * omega[1], -2.0 * (yaw - 0.5 * i) - omega[2]])
+
+    first, _, _ = run_lockstep(procs, ros_in_test, tmp_path, 40, steer, name='sim_a')
+    second, _, _ = run_lockstep(procs, ros_in_test, tmp_path, 40, steer, name='sim_b')
+    for v in NAMES:
+        a, b = first.series(v)[:40], second.series(v)[:40]
+        assert a.shape == b.shape == (40, 14)
+        assert np.array_equal(a, b), f'{v}: runs differ by {np.max(np.abs(a - b))}'
+        assert np.ptp(a[:, 1]) > 1.0  # the vehicles did move
+
+
+def test_bad_commands_are_rejected_and_the_last_good_one_kept(procs, ros_in_test, tmp_path):
+    """NaN and absurd wrenches never reach the physics: the run equals one with the good command."""
+    good = np.array([5.0, 0.1, 0.0])
+    calls = {'n': 0}
+
+    def sometimes_bad(i, odom):
+        calls['n'] += 1
+        if calls['n'] % 3 == 0:
+            return np.array([np.nan, 0.0, 0.0])
+        return good
+
+    # A bad command for the awaited stamp is rejected: the sim waits, times out, holds the last good one.
+    bad_log, _, sim = run_lockstep(procs, ros_in_test, tmp_path, 8, sometimes_bad, name='sim_bad',
+                                   lockstep_timeout_s=0.2)
+    ref_log, _, _ = run_lockstep(procs, ros_in_test, tmp_path, 8, lambda i, o: good, name='sim_ref')
+    for v in NAMES:
+        np.testing.assert_array_equal(bad_log.series(v)[:8], ref_log.series(v)[:8])
+        assert np.all(np.isfinite(bad_log.series(v)))
+    assert 'rejected message on /auv' in sim.log_path.read_text()
+
+
+def test_missing_commands_time_out_instead_of_hanging(procs, ros_in_test, tmp_path):
+    """Only auv0 answers; the simulator reports auv1 and keeps stepping."""
+    from fleet_common import conversions as cv
+    from fleet_common.qos import COMMAND_QOS, STATE_QOS
+    from geometry_msgs.msg import WrenchStamped
+    from nav_msgs.msg import Odometry
+
+    node, executor = make_node(ros_in_test, 'half_responder')
+    log = OdomLog()
+    pub = node.create_publisher(WrenchStamped, '/auv0/wrench_cmd', COMMAND_QOS)
+    node.create_publisher(WrenchStamped, '/auv1/wrench_cmd', COMMAND_QOS)  # present but silent
+
+    def on_odom(msg):
+        log.add('auv0', msg)
+        pub.publish(cv.arrays_to_wrench('auv0', cv.stamp_to_ns(msg.header.stamp), [5.0, 0.0, 0.0]))
+
+    node.create_subscription(Odometry, '/auv0/odom', on_odom, STATE_QOS)
+    node.create_subscription(Odometry, '/auv1/odom', lambda m: log.add('auv1', m), STATE_QOS)
+    sim = procs.start_node('sim', 'auv_fleet_sim', 'fleet_sim',
+                           ['--params-file', str(sim_params(tmp_path, lockstep_timeout_s=0.3))])
+    assert spin_until(executor, lambda: log.count('auv0') >= 20, timeout_s=30, watch=[sim]), sim.log_tail()
+    assert sim.poll() is None
+    assert 'no command stamped' in sim.log_path.read_text()
+
+
+def test_invalid_parameters_exit_2_with_the_parameter_named(procs, tmp_path):
+    sim = procs.start_node('sim', 'auv_fleet_sim', 'fleet_sim',
+                           ['--params-file', str(sim_params(tmp_path, actuation='jets'))])
+    assert sim.popen.wait(30) == 2
+    assert 'parameter actuation' in sim.log_path.read_text()
