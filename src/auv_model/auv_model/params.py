@@ -152,12 +152,12 @@ _NONZERO = ("Y_dr", "N_dr", "Z_ds", "M_ds")
 
 
 def _skew(a) -> np.ndarray:
-    """S(a) with S(a) b = a x b (Fossen 2011 eq. 2.10)."""
+    """S(a) with S(a) b = a x b (Fossen 2011 sec. 2.1)."""
     return np.array([[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]])
 
 
 def rigid_body_mass_matrix(p: LauvParams) -> np.ndarray:
-    """M_RB = [[m I, -m S(r_g)], [m S(r_g), I_o]] (Fossen 2011 eq. 3.44), r_g = [0, 0, z_g]."""
+    """M_RB = [[m I, -m S(r_g)], [m S(r_g), I_o]] (Fossen 2011 sec. 3.3), r_g = [0, 0, z_g]."""
     r_g = np.array([0.0, 0.0, p.z_g_m])
     m_rb = np.zeros((6, 6))
     m_rb[:3, :3] = p.mass_kg * np.eye(3)

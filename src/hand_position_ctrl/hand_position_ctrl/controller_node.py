@@ -1,0 +1,330 @@
+"""hand_position_controller: commanded hand acceleration mu -> thrust and moments, per vehicle.
+
+One node per vehicle, in the vehicle's namespace (``-r __ns:=/auv0``), or several such
+nodes in one process (``--vehicles auv0 auv1 ...``) for large fleets.
+
+Subscribes (relative names): odom (nav_msgs/Odometry), water_velocity (TwistStamped,
+body, relative to water), hand_accel_cmd (AccelStamped, mu in world_ned).
+Publishes: wrench_cmd (WrenchStamped, body FRD), hand_state (fleet_msgs/HandState),
+/diagnostics.
+
+In lockstep (default) it answers each state stamped t with the command for t: it waits for
+mu stamped t, and after ``mu_wait_s`` of wall time answers with the held mu. In realtime it
+answers each state at once with the latest mu. If mu is older than ``mu_timeout_s`` (by
+stamps) it commands the failsafe output (zero moments, ``failsafe_thrust_n``) and reports it;
+it resumes as soon as fresh mu arrives.
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from typing import List, Optional
+
+import numpy as np
+import rclpy
+from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParametersResult
+from rclpy.exceptions import InvalidParameterValueException
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
+
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import AccelStamped, TwistStamped, WrenchStamped
+from nav_msgs.msg import Odometry
+
+from auv_model.lauv import LauvModel, rotation_matrices
+from auv_model.params import load_params
+from fleet_common import conversions as cv
+from fleet_common import diagnostics as diag
+from fleet_common import validation as val
+from fleet_common.qos import COMMAND_QOS, STATE_QOS
+from fleet_msgs.msg import HandState
+
+from .core import HandPositionController, hand_state
+from .observer import HandAccelerationObserver
+
+NS_PER_S = 1_000_000_000
+
+
+def _range(description, low, high):
+    return ParameterDescriptor(description=description,
+                               floating_point_range=[FloatingPointRange(from_value=low, to_value=high)])
+
+
+class HandPositionControllerNode(Node):
+
+    def __init__(self, vehicle: Optional[str] = None, **node_kwargs):
+        super().__init__('hand_position_controller', **({'namespace': f'/{vehicle}'} if vehicle else {}),
+                         **node_kwargs)
+        self.vehicle = self.get_namespace().strip('/').split('/')[-1] or 'auv0'
+        self.body_frame = cv.body_frame(self.vehicle)
+        self._declare_parameters()
+        g = lambda name: self.get_parameter(name).value  # noqa: E731
+        if not g('vehicle_model_file'):
+            raise ValueError('parameter vehicle_model_file: path to a config/vehicles/*.yaml is required')
+        if g('actuation') not in ('moments', 'fins'):
+            raise ValueError(f"parameter actuation: {g('actuation')!r} is not 'moments' or 'fins'")
+        if g('time_mode') not in ('lockstep', 'realtime'):
+            raise ValueError(f"parameter time_mode: {g('time_mode')!r} is not 'lockstep' or 'realtime'")
+        self.model = LauvModel(load_params(g('vehicle_model_file')))
+        observer = None
+        if g('observer.enabled'):
+            observer = HandAccelerationObserver(time_constant_s=g('observer.time_constant_s'),
+                                                max_norm_mps2=g('observer.max_accel_mps2'))
+        try:
+            self.controller = HandPositionController(self.model, h=g('hand_length_m'),
+                                                     actuation=g('actuation'), observer=observer)
+        except ValueError as err:
+            raise ValueError(f'parameter hand_length_m: {err}') from None
+        self.h = g('hand_length_m')
+        self.lockstep = g('time_mode') == 'lockstep'
+        self.mu_timeout_ns = int(g('mu_timeout_s') * NS_PER_S)
+        self.mu_wait_s = g('mu_wait_s')
+        self.state_timeout_s = g('state_timeout_s')
+        self.failsafe_thrust_n = g('failsafe_thrust_n')
+        self.B = self.model.input_matrix(g('actuation'))
+
+        self.rejections = diag.RejectionCounter(self.get_logger())
+        self.odom = None           # (t_ns, eta, q, nu, omega)
+        self.water = None          # (t_ns, nu_r, omega)
+        self.mu = None             # (t_ns, mu)
+        self.answered_ns = None
+        self.state_arrival_wall = None
+        self.last_state_wall = time.monotonic()
+        self.in_failsafe = False
+        self.mu_absent = False
+        self.failsafe_count = 0
+        self.updates = 0
+        self.saturated_counts = np.zeros(3, int)
+        self.last_diag_ns = None
+        self.wrench_msg = WrenchStamped()
+        self.hand_msg = HandState()
+
+        self.wrench_pub = self.create_publisher(WrenchStamped, 'wrench_cmd', COMMAND_QOS)
+        self.hand_pub = self.create_publisher(HandState, 'hand_state', STATE_QOS)
+        self.diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
+        self.create_subscription(Odometry, 'odom', self._on_odom, STATE_QOS)
+        self.create_subscription(TwistStamped, 'water_velocity', self._on_water, STATE_QOS)
+        self.create_subscription(AccelStamped, 'hand_accel_cmd', self._on_mu, COMMAND_QOS)
+        # Wall-clock timeouts must fire even while sim time stands still (lockstep).
+        self.create_timer(0.01, self._on_wall_timer, clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+        self.get_logger().info(
+            f'{self.vehicle}: hand length {self.h:g} m, actuation {g("actuation")}, '
+            f'{g("time_mode")}, model {self.model.params.name}, observer {"on" if observer else "off"}')
+
+    def _declare_parameters(self):
+        d = self.declare_parameter
+        P = ParameterDescriptor
+        d('vehicle_model_file', '', P(description='LAUV parameter YAML the controller assumes'))
+        d('hand_length_m', 1.0, _range('hand length h [m] (L = [h, 0, 0]); values where the input solve is singular are refused', 0.01, 10.0))
+        d('actuation', 'moments', P(description="'moments' (B = [e1 e5 e6]) or 'fins' (side forces in B)"))
+        d('time_mode', 'lockstep', P(description="'lockstep': answer each state with the command for its "
+                                                 "stamp; 'realtime': answer at once with the latest mu"))
+        d('mu_timeout_s', 1.0, _range('mu older than this (by stamps) -> failsafe [s]', 0.01, 60.0))
+        d('mu_wait_s', 0.5, _range('lockstep: wall time to wait for mu of the current stamp [s]', 0.001, 10.0))
+        d('state_timeout_s', 1.0, _range('realtime: no state for this long (wall) -> failsafe [s]', 0.01, 60.0))
+        d('failsafe_thrust_n', 0.0, _range('thrust commanded in failsafe [N]', 0.0, 100.0))
+        d('observer.enabled', False, P(description='disturbance observer on the hand acceleration'))
+        d('observer.time_constant_s', 1.0, _range('observer low-pass time constant [s]', 0.05, 100.0))
+        d('observer.max_accel_mps2', 0.2, _range('observer estimate bound [m/s^2]', 0.0, 10.0))
+
+    def _on_set_parameters(self, params):
+        for param in params:
+            if param.name == 'failsafe_thrust_n' and not (0.0 <= param.value <= self.model.params.thrust_max_n):
+                return SetParametersResult(
+                    successful=False,
+                    reason=f'failsafe_thrust_n must be in [0, {self.model.params.thrust_max_n}] N')
+            if param.name not in ('failsafe_thrust_n', 'mu_timeout_s', 'mu_wait_s', 'state_timeout_s'):
+                return SetParametersResult(successful=False,
+                                           reason=f'{param.name} is read at start-up; restart the node')
+        for param in params:
+            if param.name == 'failsafe_thrust_n':
+                self.failsafe_thrust_n = param.value
+            elif param.name == 'mu_timeout_s':
+                self.mu_timeout_ns = int(param.value * NS_PER_S)
+            elif param.name == 'mu_wait_s':
+                self.mu_wait_s = param.value
+            elif param.name == 'state_timeout_s':
+                self.state_timeout_s = param.value
+        return SetParametersResult(successful=True)
+
+    # ---------------------------------------------------------------- inputs
+    def _on_odom(self, msg: Odometry):
+        t_ns = cv.stamp_to_ns(msg.header.stamp)
+        eta, q, nu, omega = cv.odometry_to_arrays(msg)
+        problem = val.first_problem(
+            val.check_frame('header.frame_id', msg.header.frame_id, cv.WORLD_FRAME),
+            val.check_frame('child_frame_id', msg.child_frame_id, self.body_frame),
+            val.check_stamp(t_ns, self.odom[0] if self.odom else None, None),
+            val.check_odometry(eta, q, nu, omega))
+        if problem:
+            self.rejections.reject('odom', problem)
+            return
+        self.odom = (t_ns, eta, q / np.linalg.norm(q), nu, omega)
+        self._on_state_part()
+
+    def _on_water(self, msg: TwistStamped):
+        t_ns = cv.stamp_to_ns(msg.header.stamp)
+        nu_r, omega = cv.twist_to_arrays(msg)
+        problem = val.first_problem(
+            val.check_frame('header.frame_id', msg.header.frame_id, self.body_frame),
+            val.check_stamp(t_ns, self.water[0] if self.water else None, None),
+            val.check_water_velocity(nu_r, omega))
+        if problem:
+            self.rejections.reject('water_velocity', problem)
+            return
+        self.water = (t_ns, nu_r, omega)
+        self._on_state_part()
+
+    def _on_mu(self, msg: AccelStamped):
+        t_ns = cv.stamp_to_ns(msg.header.stamp)
+        mu = cv.accel_to_array(msg)
+        problem = val.first_problem(
+            val.check_frame('header.frame_id', msg.header.frame_id, cv.WORLD_FRAME),
+            val.check_stamp(t_ns, self.mu[0] if self.mu else None, None),
+            val.check_hand_accel(mu))
+        if problem:
+            self.rejections.reject('hand_accel_cmd', problem)
+            return
+        self.mu = (t_ns, mu)
+        self.mu_absent = False
+        # Answer now if the state for this stamp is waiting, or was already answered with the
+        # failsafe output (mu came back): the simulator takes the newer command for an open step.
+        if self.lockstep and self._state_ns() == t_ns and (self.answered_ns != t_ns or self.in_failsafe):
+            self._answer(t_ns)
+
+    def _state_ns(self) -> Optional[int]:
+        if self.odom is None or self.water is None or self.odom[0] != self.water[0]:
+            return None
+        return self.odom[0]
+
+    def _on_state_part(self):
+        t_ns = self._state_ns()
+        if t_ns is None or t_ns == self.answered_ns:
+            return
+        self.state_arrival_wall = self.last_state_wall = time.monotonic()
+        mu_fresh = self.mu is not None and t_ns - self.mu[0] <= self.mu_timeout_ns
+        if not self.lockstep or (self.mu is not None and self.mu[0] == t_ns) or (self.mu_absent and not mu_fresh):
+            # realtime; or mu for this stamp is here; or the supervisor is known to be gone and
+            # waiting would only slow the simulator down: answer now.
+            self._answer(t_ns)
+
+    def _on_wall_timer(self):
+        now = time.monotonic()
+        t_ns = self._state_ns()
+        if (self.lockstep and t_ns is not None and t_ns != self.answered_ns
+                and now - self.state_arrival_wall >= self.mu_wait_s):
+            # mu for this stamp did not come: held mu, or failsafe if stale. In lockstep the
+            # first state is waited for (deterministic start); once mu is stale after a wait,
+            # later states are answered at once until mu comes back.
+            self.mu_absent = self.mu is None or t_ns - self.mu[0] > self.mu_timeout_ns
+            self._answer(t_ns)
+        if not self.lockstep and self.odom is not None and now - self.last_state_wall > self.state_timeout_s:
+            if not self.in_failsafe:
+                self.get_logger().warning(f'{self.vehicle}: no vehicle state for {self.state_timeout_s:g} s; '
+                                          'commanding the failsafe output')
+            self.last_state_wall = now
+            self._publish_wrench(self.odom[0] + int((now - self.state_arrival_wall) * NS_PER_S),
+                                 self._failsafe_tau(), np.zeros(3, bool), failsafe=True)
+
+    # ---------------------------------------------------------------- output
+    def _failsafe_tau(self) -> np.ndarray:
+        return np.array([min(self.failsafe_thrust_n, self.model.params.thrust_max_n), 0.0, 0.0])
+
+    def _answer(self, t_ns: int):
+        self.answered_ns = t_ns
+        _, eta, q, nu, omega = self.odom
+        _, nu_r, _ = self.water
+        R = rotation_matrices(q[None, :])
+        mu_fresh = self.mu is not None and t_ns - self.mu[0] <= self.mu_timeout_ns
+        if mu_fresh:
+            mu = self.mu[1]
+            tau, saturated = self.controller.command(R, nu_r[None, :], omega[None, :], mu[None, :],
+                                                     t_s=t_ns / NS_PER_S)
+            tau, saturated = tau[0], saturated[0]
+            failsafe = False
+        else:
+            mu = np.zeros(3)
+            tau, saturated, failsafe = self._failsafe_tau(), np.zeros(3, bool), True
+        if not np.all(np.isfinite(tau)):  # cannot happen with validated inputs; never send it on
+            self.rejections.reject('odom', 'controller produced a non-finite command; failsafe')
+            tau, saturated, failsafe = self._failsafe_tau(), np.zeros(3, bool), True
+        self._publish_wrench(t_ns, tau, saturated, failsafe)
+        x1, x2 = hand_state(R, eta[None, :], nu_r[None, :], omega[None, :], self.h)
+        _, x1_dot = hand_state(R, eta[None, :], nu[None, :], omega[None, :], self.h)
+        hand = self.hand_msg
+        hand.header.stamp = cv.ns_to_stamp(t_ns)
+        hand.header.frame_id = cv.WORLD_FRAME
+        cv.set_point(hand.position_ned, x1[0])
+        cv.set_vector3(hand.velocity_ned, x1_dot[0])
+        cv.set_vector3(hand.velocity_water_ned, x2[0])
+        cv.set_vector3(hand.accel_cmd_ned, mu)
+        hand.thrust_n, hand.pitch_moment_nm, hand.yaw_moment_nm = (float(c) for c in tau)
+        hand.saturated = [bool(s) for s in saturated]
+        hand.failsafe = failsafe
+        self.hand_pub.publish(hand)
+        if self.last_diag_ns is None or t_ns - self.last_diag_ns >= NS_PER_S:
+            self.last_diag_ns = t_ns
+            self._publish_diagnostics(t_ns)
+
+    def _publish_wrench(self, t_ns, tau, saturated, failsafe):
+        if failsafe and not self.in_failsafe:
+            self.failsafe_count += 1
+            self.get_logger().warning(f'{self.vehicle}: hand acceleration command stale or missing; '
+                                      f'failsafe output (thrust {tau[0]:g} N, zero moments)')
+        elif not failsafe and self.in_failsafe:
+            self.get_logger().info(f'{self.vehicle}: fresh hand acceleration command; leaving failsafe')
+        self.in_failsafe = failsafe
+        self.updates += 1
+        self.saturated_counts += np.asarray(saturated, dtype=int)
+        side_force = (self.B[1, 2] * tau[2], self.B[2, 1] * tau[1])
+        self.wrench_pub.publish(cv.arrays_to_wrench(self.vehicle, t_ns, tau, side_force, self.wrench_msg))
+
+    def _publish_diagnostics(self, t_ns):
+        rejected = self.rejections.total
+        level = diag.WARN if (self.in_failsafe or rejected) else diag.OK
+        message = 'failsafe' if self.in_failsafe else (f'{rejected} rejected messages' if rejected else 'ok')
+        status = diag.make_status(
+            f'hand_position_controller: {self.vehicle}', self.vehicle, level, message, [
+                ('updates', self.updates), ('failsafe', self.in_failsafe),
+                ('failsafe entries', self.failsafe_count),
+                ('thrust saturated', self.saturated_counts[0]),
+                ('pitch moment saturated', self.saturated_counts[1]),
+                ('yaw moment saturated', self.saturated_counts[2]),
+                *self.rejections.key_values()])
+        self.diag_pub.publish(diag.make_array(cv.ns_to_stamp(t_ns), [status]))
+
+
+def main(args=None):
+    argv = sys.argv if args is None else args
+    ros_argv = rclpy.utilities.remove_ros_args(argv)
+    parser = argparse.ArgumentParser(
+        prog='hand_position_controller',
+        description='3D hand-position controller. One vehicle per node; the namespace names the '
+                    'vehicle (-r __ns:=/auv0), or --vehicles hosts several nodes in one process.')
+    parser.add_argument('--vehicles', nargs='+', default=None,
+                        help='host one controller node per named vehicle in this process')
+    options = parser.parse_args(ros_argv[1:])
+    rclpy.init(args=argv)
+    nodes: List[HandPositionControllerNode] = []
+    executor = SingleThreadedExecutor()
+    try:
+        for vehicle in (options.vehicles or [None]):
+            nodes.append(HandPositionControllerNode(vehicle))
+            executor.add_node(nodes[-1])
+        executor.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except (ValueError, OSError, InvalidParameterValueException) as err:
+        print(f'hand_position_controller: invalid configuration: {err}', file=sys.stderr)
+        sys.exit(2)
+    finally:
+        for node in nodes:
+            node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == '__main__':
+    main()

@@ -1,0 +1,183 @@
+"""hand_position_controller as its own process: answers each state with the wrench the core
+computes, goes to the failsafe output when mu stops and comes back when it resumes, rejects
+malformed input, and hosts several vehicles in one process."""
+import numpy as np
+import pytest
+
+from harness import NOMINAL, make_node, params_file, spin_until
+
+pytestmark = pytest.mark.ros
+
+DT_NS = 100_000_000
+
+
+class Feeder:
+    """Plays simulator and supervisor for one or more vehicles; collects the wrenches."""
+
+    def __init__(self, context, vehicles):
+        from fleet_common.qos import COMMAND_QOS, STATE_QOS
+        from geometry_msgs.msg import AccelStamped, TwistStamped, WrenchStamped
+        from nav_msgs.msg import Odometry
+        from fleet_msgs.msg import HandState
+        self.node, self.executor = make_node(context, 'feeder')
+        self.vehicles = vehicles
+        self.wrenches = {v: {} for v in vehicles}
+        self.hand = {v: [] for v in vehicles}
+        self.odom_pub = {v: self.node.create_publisher(Odometry, f'/{v}/odom', STATE_QOS) for v in vehicles}
+        self.water_pub = {v: self.node.create_publisher(TwistStamped, f'/{v}/water_velocity', STATE_QOS)
+                          for v in vehicles}
+        self.mu_pub = {v: self.node.create_publisher(AccelStamped, f'/{v}/hand_accel_cmd', COMMAND_QOS)
+                       for v in vehicles}
+        for v in vehicles:
+            self.node.create_subscription(WrenchStamped, f'/{v}/wrench_cmd',
+                                          lambda m, v=v: self._on_wrench(v, m), COMMAND_QOS)
+            self.node.create_subscription(HandState, f'/{v}/hand_state', self.hand[v].append, STATE_QOS)
+
+    def _on_wrench(self, v, msg):
+        from fleet_common import conversions as cv
+        force, torque = cv.wrench_to_arrays(msg)
+        self.wrenches[v][cv.stamp_to_ns(msg.header.stamp)] = (cv.tau_from_wrench(force, torque), msg)
+
+    def wait_for_match(self, proc, timeout_s=30):
+        ok = spin_until(self.executor, lambda: all(
+            self.node.count_subscribers(f'/{v}/hand_accel_cmd') > 0 and
+            self.node.count_publishers(f'/{v}/wrench_cmd') > 0 for v in self.vehicles),
+            timeout_s, watch=[proc])
+        assert ok, proc.log_tail()
+
+    def send_state(self, v, t_ns, state, child=None, mu=None):
+        from fleet_common import conversions as cv
+        eta, q, nu, nu_r, omega = state
+        odom = cv.arrays_to_odometry(v, t_ns, eta, q, nu, omega)
+        if child is not None:
+            odom.child_frame_id = child
+        self.odom_pub[v].publish(odom)
+        self.water_pub[v].publish(cv.arrays_to_twist(v, t_ns, nu_r, omega))
+        if mu is not None:
+            self.mu_pub[v].publish(cv.array_to_accel(t_ns, mu))
+
+    def answer(self, v, t_ns, proc, timeout_s=10):
+        assert spin_until(self.executor, lambda: t_ns in self.wrenches[v], timeout_s, watch=[proc]), \
+            f'no wrench for {v} at {t_ns}: {proc.log_tail()}'
+        return self.wrenches[v][t_ns][0]
+
+
+def random_state(rng):
+    from auv_model.lauv import quat_from_euler
+    q = np.asarray(quat_from_euler(*rng.uniform([-0.2, -0.4, -3], [0.2, 0.4, 3]))).reshape(4)
+    nu_r = np.array([rng.uniform(0.8, 1.5), *rng.normal(scale=0.05, size=2)])
+    omega = rng.normal(scale=0.05, size=3)
+    eta = rng.normal(scale=50, size=3)
+    return eta, q, nu_r + rng.normal(scale=0.2, size=3), nu_r, omega
+
+
+def controller_params(tmp_path, **extra):
+    params = {'vehicle_model_file': str(NOMINAL), 'hand_length_m': 1.0, 'mu_timeout_s': 0.5,
+              'mu_wait_s': 0.05, 'failsafe_thrust_n': 1.5, **extra}
+    return params_file(tmp_path / 'ctrl.yaml', '/**', params)
+
+
+def test_answers_with_the_core_wrench_then_failsafe_and_back(procs, ros_in_test, tmp_path):
+    from auv_model.lauv import LauvModel, rotation_matrices
+    from auv_model.params import load_params
+    from hand_position_ctrl.core import HandPositionController
+
+    proc = procs.start_node('ctrl', 'hand_position_ctrl', 'hand_position_controller',
+                            ['--params-file', str(controller_params(tmp_path)), '-r', '__ns:=/auv0'])
+    feeder = Feeder(ros_in_test, ['auv0'])
+    feeder.wait_for_match(proc)
+    core = HandPositionController(LauvModel(load_params(NOMINAL)), h=1.0)
+    rng = np.random.default_rng(3)
+    t_ns = 0
+    for k in range(10):           # mu for every state: the wrench is exactly the core's
+        state = random_state(rng)
+        mu = rng.normal(scale=0.05, size=3)
+        feeder.send_state('auv0', t_ns, state, mu=mu)
+        got = feeder.answer('auv0', t_ns, proc)
+        R = rotation_matrices(state[1][None, :])
+        want = core.command(R, state[3][None, :], state[4][None, :], mu[None, :])[0][0]
+        np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-12)
+        t_ns += DT_NS
+    last_mu_ns = t_ns - DT_NS
+    answers = []
+    for k in range(10):           # mu stops: held mu for 0.5 s of stamps, then the failsafe output
+        feeder.send_state('auv0', t_ns, random_state(rng))
+        answers.append((t_ns, feeder.answer('auv0', t_ns, proc)))
+        t_ns += DT_NS
+    for stamp, tau in answers:
+        if stamp - last_mu_ns > 500_000_000:
+            np.testing.assert_array_equal(tau, [1.5, 0.0, 0.0])
+        else:
+            assert tau[1] != 0.0 or tau[2] != 0.0
+    assert any(np.array_equal(tau, [1.5, 0.0, 0.0]) for _, tau in answers)
+    assert feeder.hand['auv0'][-1].failsafe
+    state = random_state(rng)     # mu resumes: back to the core's wrench at once
+    mu = np.array([0.02, -0.01, 0.0])
+    feeder.send_state('auv0', t_ns, state, mu=mu)
+    want = core.command(rotation_matrices(state[1][None, :]), state[3][None, :], state[4][None, :],
+                        mu[None, :])[0][0]
+    # The state may be answered with the failsafe first; mu for the same stamp then re-answers it.
+    assert spin_until(feeder.executor, lambda: t_ns in feeder.wrenches['auv0'] and
+                      not np.array_equal(feeder.wrenches['auv0'][t_ns][0], [1.5, 0, 0]), 10, watch=[proc])
+    got = feeder.wrenches['auv0'][t_ns][0]
+    R = rotation_matrices(state[1][None, :])
+    np.testing.assert_allclose(got, core.command(R, state[3][None, :], state[4][None, :], mu[None, :])[0][0],
+                               rtol=1e-12, atol=1e-12)
+    spin_until(feeder.executor, lambda: feeder.hand['auv0'] and not feeder.hand['auv0'][-1].failsafe, 5)
+    assert not feeder.hand['auv0'][-1].failsafe
+    log = proc.log_path.read_text()
+    assert 'failsafe output' in log and 'leaving failsafe' in log
+
+
+def test_malformed_input_is_rejected_never_passed_on(procs, ros_in_test, tmp_path):
+    proc = procs.start_node('ctrl', 'hand_position_ctrl', 'hand_position_controller',
+                            ['--params-file', str(controller_params(tmp_path)), '-r', '__ns:=/auv0'])
+    feeder = Feeder(ros_in_test, ['auv0'])
+    feeder.wait_for_match(proc)
+    rng = np.random.default_rng(5)
+    good = random_state(rng)
+    feeder.send_state('auv0', 0, good, mu=np.zeros(3))
+    feeder.answer('auv0', 0, proc)
+    bad_states = [
+        (good[0], np.zeros(4), *good[2:]),                       # zero quaternion
+        (np.array([np.nan, 0, 0]), *good[1:]),                   # NaN position
+        (good[0], good[1], good[2], np.array([1e3, 0, 0]), good[4]),  # absurd water speed
+    ]
+    for k, bad in enumerate(bad_states, start=1):
+        feeder.send_state('auv0', k * DT_NS, bad, mu=np.zeros(3))
+    feeder.send_state('auv0', 9 * DT_NS, good, child='auv9/base_link_frd', mu=np.zeros(3))   # wrong frame
+    feeder.mu_pub['auv0'].publish(__import__('fleet_common.conversions', fromlist=['x']).array_to_accel(
+        10 * DT_NS, [np.inf, 0, 0]))
+    spin_until(feeder.executor, lambda: False, 1.5)
+    for stamp, (tau, _) in feeder.wrenches['auv0'].items():
+        assert np.all(np.isfinite(tau)), (stamp, tau)
+    assert set(feeder.wrenches['auv0']) <= {0, 1 * DT_NS, 3 * DT_NS, 9 * DT_NS}
+    assert 1 * DT_NS not in feeder.wrenches['auv0'] and 9 * DT_NS not in feeder.wrenches['auv0']
+    log = proc.log_path.read_text()
+    assert 'rejected message on odom' in log and 'quaternion norm' in log
+
+
+def test_one_process_hosts_several_vehicles(procs, ros_in_test, tmp_path):
+    proc = procs.start_node('ctrl_group', 'hand_position_ctrl', 'hand_position_controller',
+                            ['--params-file', str(controller_params(tmp_path))],
+                            args=['--vehicles', 'auv0', 'auv1', 'auv2'])
+    vehicles = ['auv0', 'auv1', 'auv2']
+    feeder = Feeder(ros_in_test, vehicles)
+    feeder.wait_for_match(proc)
+    rng = np.random.default_rng(11)
+    for v in vehicles:
+        feeder.send_state(v, 0, random_state(rng), mu=np.array([0.01, 0.0, 0.0]))
+    for v in vehicles:
+        tau = feeder.answer(v, 0, proc)
+        assert np.all(np.isfinite(tau)) and tau[0] > 0
+        assert feeder.wrenches[v][0][1].header.frame_id == f'{v}/base_link_frd'
+
+
+def test_singular_hand_length_is_refused_with_the_reason(procs, tmp_path):
+    proc = procs.start_node('ctrl', 'hand_position_ctrl', 'hand_position_controller',
+                            ['--params-file', str(controller_params(tmp_path, hand_length_m=0.155,
+                                                                    actuation='fins')), '-r', '__ns:=/auv0'])
+    code = proc.popen.wait(30)
+    log = proc.log_path.read_text()
+    assert code == 2, log
+    assert 'hand_length_m' in log
