@@ -13,12 +13,20 @@ Structure used instead of generic SVDs on 3n x 3n matrices:
 
 Velocities are ground-referenced (see tasks.py). State: xi and p_v, advanced
 after mu is computed with a second-order Taylor step using the analytic
-xi_ddot and dv_LOS/dt (exact up to O(dt^3) under zero-order-held mu).
+xi_ddot and dv_LOS/dt (local error O(dt^3) under zero-order-held mu).
+xi_ddot is the exact time derivative of (39) at the measured barycenter
+velocity (nothing neglected); it enters sigma_d2_ddot and the xi update.
+
+Errors reported: formation_error over all active slots,
+sqrt(sum_i ||p_i - p_b - R_p p_f,i||^2), and formation_error_task over the
+n-1 task rows ||sigma2 - sigma_d2|| (24)-(25); path error p_b^p (18) and its norm.
 
 Stale vehicles (active_mask False) get mu = 0, leave formation and path tasks
 (remaining offsets re-centered to sum to zero), and stay in COLAV as immovable
-points (only the movable vehicle's columns in J1). When the active set changes,
-p_v is shifted by the jump of the barycenter so p_b - p_v stays continuous.
+points (only the movable vehicle's columns in J1; the position and velocity given
+for them are used as they are, so pass the last known or a predicted state).
+When the active set changes, p_v is shifted by the jump of the barycenter so
+p_b - p_v stays continuous.
 """
 from __future__ import annotations
 
@@ -301,8 +309,11 @@ class NsbSupervisor:
         m = act.size
 
         # keep p_b - p_v continuous when the active set changes
-        if not np.array_equal(mask, self._mask) and m > 0 and np.any(self._mask):
-            self.p_v_ned = self.p_v_ned + p[act].mean(axis=0) - p[self._mask].mean(axis=0)
+        if not np.array_equal(mask, self._mask) and m > 0:
+            if np.any(self._mask):
+                self.p_v_ned = self.p_v_ned + p[act].mean(axis=0) - p[self._mask].mean(axis=0)
+            else:                       # fleet back after none was active: re-seat p_v
+                self.p_v_ned = p[act].mean(axis=0)
         self._mask = mask.copy()
 
         zeros = np.zeros((n, 3))
@@ -362,12 +373,7 @@ class NsbSupervisor:
             n1_v2 = tasks.null1_apply(J1, J1p, v2)
             # N12: only rows touching an immovable vehicle constrain the barycenter
             mixed = (col_of[pairs.i] < 0) | (col_of[pairs.j] < 0)
-            if np.any(mixed):
-                U = pairs.u[mixed]
-                P = np.eye(3) - tasks.pinv_rows(U, cfg.pinv_rtol) @ U
-                n12_v3 = np.broadcast_to(P @ s3, (m, 3))
-            else:
-                n12_v3 = v3
+            n12_v3 = tasks.null12_apply(pairs.u[mixed], v3, cfg.pinv_rtol) if np.any(mixed) else v3
         else:
             v1 = np.zeros((m, 3))
             n1_v2 = v2

@@ -3,19 +3,27 @@
 Horizontal plane only; obstacles move with constant velocity. Each obstacle row
 is [x, y, z, vx, vy, vz, radius, avoidance_radius] in world_ned.
 
-Design choices (documented in the package README section of nsb.py):
+Obstacles are vertical cylinders: z and vz of a row are ignored.
+
+Design choices:
 - conflict (41): |angle(-p_rel, v_rel)| <= alpha and alpha > alpha_min, with
-  v_rel built from the unmodified LOS velocity;
+  v_rel built from the unmodified LOS velocity; while an avoidance is active, any
+  other obstacle is also in conflict if the commanded avoidance velocity heads
+  into its cone;
 - hysteresis: the active obstacle stays active while the angle is within
   alpha + exit_margin and alpha > alpha_min - alpha_margin;
-- side: chosen once at activation, the +-alpha edge whose heading deviates
-  least from the path tangent (or from v_rel), then kept while active;
 - most urgent obstacle: the conflicting one with the largest alpha (closest
   relative to its avoidance radius); the active one is only replaced when
   another's alpha exceeds it by switch_margin;
+- side: chosen once per activation and kept while that obstacle is active. Prefer
+  the +-alpha edge whose velocity does not head into another obstacle's cone, then
+  the one deviating least from the reference heading: the path tangent (or v_rel)
+  on a fresh activation, the current avoidance heading when switching obstacles;
 - cone profile "paper": alpha = asin(R/d), pi/2 inside the disc d < R;
   "c1": asin for d >= R + blend, pi/2 + cap tanh(k (R - d)/cap) inside, and a
   cubic Hermite blend in between matching value and slope at both ends.
+  d alpha/dt = alpha'(d) p_rel.pdot_rel/d for either, which for asin is the
+  corrected (46) (with the minus sign).
 """
 from __future__ import annotations
 
@@ -102,6 +110,13 @@ def cone_angle(d, R, cfg: AvoidanceConfig):
     return alpha, slope
 
 
+def _cone_offset(p_rel: np.ndarray, v_rel: np.ndarray) -> np.ndarray:
+    """|angle(-p_rel, v_rel)| row-wise (41)."""
+    crs = -p_rel[:, 0] * v_rel[:, 1] + p_rel[:, 1] * v_rel[:, 0]
+    dot = -(p_rel[:, 0] * v_rel[:, 0] + p_rel[:, 1] * v_rel[:, 1])
+    return np.abs(np.arctan2(crs, dot))
+
+
 def _wrap(a):
     return (np.asarray(a) + math.pi) % (2.0 * math.pi) - math.pi
 
@@ -133,6 +148,7 @@ class ObstacleAvoidance:
     def reset(self) -> None:
         self.active_id: int | None = None
         self.side: int = 0
+        self.last_v_xy = np.zeros(2)
 
     def step(self, p_b: np.ndarray, pdot_b: np.ndarray, v_los: np.ndarray,
              dv_los: np.ndarray, tangent_heading: float, obstacles: np.ndarray,
@@ -150,19 +166,23 @@ class ObstacleAvoidance:
         d = np.hypot(p_rel[:, 0], p_rel[:, 1])
         alpha, dalpha_dd = cone_angle(np.maximum(d, _EPS), R, cfg)
         speed = np.hypot(v_rel[:, 0], v_rel[:, 1])
-        # |angle(-p_rel, v_rel)|
-        crs = -p_rel[:, 0] * v_rel[:, 1] + p_rel[:, 1] * v_rel[:, 0]
-        dot = -(p_rel[:, 0] * v_rel[:, 0] + p_rel[:, 1] * v_rel[:, 1])
-        ang = np.abs(np.arctan2(crs, dot))
         valid = (speed > _EPS) & (d > _EPS)
+        ang = _cone_offset(p_rel, v_rel)                          # |angle(-p_rel, v_rel)|
         enter = valid & (ang <= alpha) & (alpha > cfg.alpha_min_rad)
         stay = valid & (ang <= alpha + cfg.exit_margin_rad) & (alpha > cfg.alpha_min_rad
                                                                  - cfg.alpha_margin_rad)
-        cur = None
+        prev = None
         if self.active_id is not None:
             hit = np.flatnonzero(ids == self.active_id)
-            if hit.size and stay[hit[0]]:
-                cur = int(hit[0])
+            prev = int(hit[0]) if hit.size else None
+            # while avoiding, an obstacle is also in conflict if the velocity being
+            # commanded (last avoidance velocity) heads into its cone
+            ang_cmd = _cone_offset(p_rel, self.last_v_xy[None, :] - obstacles[:, 3:5])
+            also = valid & (ang_cmd <= alpha) & (alpha > cfg.alpha_min_rad)
+            if prev is not None:
+                also[prev] = False
+            enter = enter | also
+        cur = prev if (prev is not None and stay[prev]) else None
         chosen = cur
         if cur is not None:
             better = enter & (alpha > alpha[cur] + cfg.switch_margin_rad)
@@ -174,14 +194,25 @@ class ObstacleAvoidance:
             self.reset()
             return inactive
         base = math.atan2(-p_rel[chosen, 1], -p_rel[chosen, 0])
-        if chosen != cur:                       # new activation: pick the side once
-            if cfg.side_reference == "tangent":
+        if chosen != cur:                       # (re)activation: pick the side once
+            if self.active_id is not None:      # switching while avoiding: keep turning
+                ref = math.atan2(self.last_v_xy[1], self.last_v_xy[0])
+            elif cfg.side_reference == "tangent":
                 ref = tangent_heading
             else:
                 ref = math.atan2(v_rel[chosen, 1], v_rel[chosen, 0])
-            dev_p = abs(float(_wrap(base + alpha[chosen] - ref)))
-            dev_m = abs(float(_wrap(base - alpha[chosen] - ref)))
-            self.side = 1 if dev_p <= dev_m else -1
+            # prefer an edge whose velocity does not head into another obstacle's cone,
+            # then the one deviating least from the reference heading
+            score = []
+            for side in (1, -1):
+                psi_c = base + side * alpha[chosen]
+                v_c = speed[chosen] * np.array([math.cos(psi_c), math.sin(psi_c)]) \
+                    + obstacles[chosen, 3:5]
+                hits = valid & (alpha > cfg.alpha_min_rad) & (
+                    _cone_offset(p_rel, v_c[None, :] - obstacles[:, 3:5]) <= alpha)
+                hits[chosen] = False
+                score.append((int(np.count_nonzero(hits)), abs(float(_wrap(psi_c - ref)))))
+            self.side = 1 if score[0] <= score[1] else -1
             self.active_id = int(ids[chosen])
         c = chosen
         s = self.side
@@ -198,4 +229,5 @@ class ObstacleAvoidance:
         cpsi, spsi = math.cos(psi), math.sin(psi)
         v_xy = sp * np.array([cpsi, spsi]) + obstacles[c, 3:5]    # (42)
         dv_xy = sp_dot * np.array([cpsi, spsi]) + sp * psi_dot * np.array([-spsi, cpsi])  # (43)
+        self.last_v_xy = v_xy
         return AvoidanceResult(True, c, int(ids[c]), s, a, bool(d[c] < R[c]), v_xy, dv_xy)

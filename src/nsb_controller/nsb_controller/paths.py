@@ -24,7 +24,10 @@ _EPS = 1e-12
 
 
 def _vec3(value: Any, name: str) -> np.ndarray:
-    arr = np.asarray(value, dtype=float)
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be 3 finite numbers (got {value!r})") from None
     if arr.shape != (3,) or not np.all(np.isfinite(arr)):
         raise ValueError(f"{name} must be 3 finite numbers (got {value!r})")
     return arr
@@ -50,6 +53,8 @@ def _positive(value: Any, name: str) -> float:
 def _stack(x: Any, y: Any, z: Any, xi: np.ndarray) -> np.ndarray:
     """Stack components (each scalar or shaped like xi) into xi.shape + (3,)."""
     shape = np.shape(xi)
+    if not shape:                                   # scalar xi: the hot path
+        return np.array([float(x), float(y), float(z)])
     return np.stack(np.broadcast_arrays(*(np.broadcast_to(c, shape) for c in (x, y, z))), axis=-1)
 
 
@@ -169,14 +174,20 @@ class EllipsePath(Path):
     depth: float | None = None
 
     def __post_init__(self):
-        c = np.asarray(self.center, dtype=float)
+        try:
+            c = np.asarray(self.center, dtype=float)
+        except (TypeError, ValueError):
+            raise ValueError(f"path.center must be 2 or 3 numbers (got {self.center!r})") from None
         if c.shape == (2,):
             c = np.append(c, 0.0)
         c = _vec3(c, "path.center")
         if self.depth is not None:
             c[2] = _finite(self.depth, "path.depth")
         object.__setattr__(self, "center", tuple(c))
-        ax = np.asarray(self.semi_axes, dtype=float)
+        try:
+            ax = np.asarray(self.semi_axes, dtype=float)
+        except (TypeError, ValueError):
+            ax = np.zeros(0)
         if ax.shape != (2,):
             raise ValueError(f"path.semi_axes must be 2 numbers (got {self.semi_axes!r})")
         _positive(ax[0], "path.semi_axes[0]")
@@ -271,6 +282,9 @@ _PATH_TYPES = {
     "ellipse": EllipsePath,
     "helix": HelixPath,
 }
+
+#: public name -> class map of the path types path_from_config understands
+PATH_TYPES = _PATH_TYPES
 
 
 def path_from_config(cfg: Mapping[str, Any]) -> Path:

@@ -38,6 +38,7 @@ class SimResult:
     oa_side: np.ndarray               # (K,) int
     oa_obstacle_id: np.ndarray        # (K,) int
     oa_in_disc: np.ndarray            # (K,) bool
+    colav_pairs: list                 # (K,) tuple of active (i, j) pairs per step
     outputs: Optional[list] = None    # NsbOutput per step if requested
 
     def interval(self, flags: np.ndarray) -> tuple[float, float]:
@@ -46,6 +47,33 @@ class SimResult:
         if idx.size == 0:
             return (float("nan"), float("nan"))
         return (float(self.t[idx[0]]), float(self.t[idx[-1]]))
+
+
+def avoidance_toggles(res: SimResult, threshold: float = 0.01) -> np.ndarray:
+    """Steps k at which mu toggles while obstacle avoidance is active.
+
+    With d_k = mu_k - mu_{k-1} (stacked over vehicles), step k toggles when
+    d_k . d_{k+1} < 0 and ||d_k||, ||d_{k+1}|| > threshold [m/s^2], counted only where
+    avoidance is active with the same obstacle and side and the same COLAV pair set at
+    k-1, k, k+1 (so the one-off jumps at activation, release or a COLAV pair change
+    are not counted). Smooth avoidance gives |d_k| ~ 1e-4..1e-3 at 10 Hz.
+    Returns the indices k.
+    """
+    K = len(res.t)
+    if K < 3:
+        return np.zeros(0, int)
+    d = np.diff(res.mu_ned.reshape(K, -1), axis=0)          # d[k-1] = mu_k - mu_{k-1}
+    nd = np.linalg.norm(d, axis=1)
+    alt = (np.einsum("ij,ij->i", d[:-1], d[1:]) < 0) & (nd[:-1] > threshold) \
+        & (nd[1:] > threshold)                                # index k-1 for step k
+    k = np.arange(1, K - 1)
+    same = res.oa_active[k - 1] & res.oa_active[k] & res.oa_active[k + 1]
+    same &= (res.oa_obstacle_id[k - 1] == res.oa_obstacle_id[k]) \
+        & (res.oa_obstacle_id[k] == res.oa_obstacle_id[k + 1])
+    same &= (res.oa_side[k - 1] == res.oa_side[k]) & (res.oa_side[k] == res.oa_side[k + 1])
+    pairs_same = np.array([res.colav_pairs[j - 1] == res.colav_pairs[j] == res.colav_pairs[j + 1]
+                           for j in k], dtype=bool)
+    return k[alt & same & pairs_same]
 
 
 def _pair_min(p: np.ndarray) -> float:
@@ -77,7 +105,7 @@ def simulate_double_integrators(config, p0_ned, v_rel0_ned, current_ned, duratio
     n = p.shape[0]
     K = steps
     res = {k: [] for k in ("t", "p", "v", "mu", "xi", "fe", "fet", "pe", "dmin", "omin",
-                           "oamin", "colav", "oa", "side", "oid", "disc")}
+                           "oamin", "colav", "oa", "side", "oid", "disc", "pairs")}
     outs = [] if record_outputs else None
     mask0 = None if active_mask_fn is None else np.asarray(active_mask_fn(0.0), bool)
     supervisor.initialize(p, mask0)
@@ -106,13 +134,15 @@ def simulate_double_integrators(config, p0_ned, v_rel0_ned, current_ned, duratio
                          ("dmin", dmin), ("omin", omin), ("oamin", oamin),
                          ("colav", out.colav_active), ("oa", out.obstacle_avoidance_active),
                          ("side", out.oa_side), ("oid", out.oa_obstacle_id),
-                         ("disc", out.oa_in_disc)):
+                         ("disc", out.oa_in_disc),
+                         ("pairs", tuple(map(tuple, out.colav_pairs.tolist())))):
             res[key].append(val)
         if outs is not None:
             outs.append(out)
         # exact ZOH step
         p = p + v_g * dt + 0.5 * mu * dt * dt
         v_rel = v_rel + mu * dt
+    pair_sets = res.pop("pairs")
     a = {k: np.asarray(v) for k, v in res.items()}
     return SimResult(t=a["t"], p_ned=a["p"].reshape(K, n, 3), v_ground_ned=a["v"].reshape(K, n, 3),
                      mu_ned=a["mu"].reshape(K, n, 3), xi=a["xi"], formation_error=a["fe"],
@@ -121,7 +151,7 @@ def simulate_double_integrators(config, p0_ned, v_rel0_ned, current_ned, duratio
                      min_obstacle_avoid_clearance=a["oamin"], colav_active=a["colav"].astype(bool),
                      oa_active=a["oa"].astype(bool), oa_side=a["side"].astype(int),
                      oa_obstacle_id=a["oid"].astype(int), oa_in_disc=a["disc"].astype(bool),
-                     outputs=outs)
+                     colav_pairs=pair_sets, outputs=outs)
 
 
 def paper_scenario_config(**overrides) -> MissionConfig:

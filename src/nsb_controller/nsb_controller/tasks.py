@@ -32,24 +32,30 @@ def sat(x: np.ndarray) -> np.ndarray:
 
 
 def pinv_rows(J: np.ndarray, rtol: float = 1e-9) -> np.ndarray:
-    """Moore-Penrose pseudo-inverse of a small matrix via its smaller Gram matrix.
+    """Moore-Penrose pseudo-inverse of a small matrix via its smaller Gram matrix G.
 
-    Full row rank: J^T (J J^T)^-1. Degenerate (eigenvalues below rtol * max):
-    rank-revealing truncation of the eigen-decomposition, i.e. the exact
-    pseudo-inverse of the numerically non-degenerate part.
+    Well conditioned (cond_1(G) < 1/rtol): J^T (J J^T)^-1 (or (J^T J)^-1 J^T).
+    Otherwise the rank-revealing fallback: eigen-decomposition of G with eigenvalues
+    below rtol * max dropped, i.e. the exact pseudo-inverse of the numerically
+    non-degenerate part (e.g. three collinear vehicles with all three pairs active).
     """
     J = np.asarray(J, dtype=float)
     rows, cols = J.shape
     if rows == 0 or cols == 0:
         return np.zeros((cols, rows))
-    if rows <= cols:
-        lam, V = np.linalg.eigh(J @ J.T)
+    wide = rows <= cols
+    G = J @ J.T if wide else J.T @ J
+    try:
+        Ginv = np.linalg.inv(G)
+        ok = np.all(np.isfinite(Ginv)) and \
+            np.linalg.norm(G, 1) * np.linalg.norm(Ginv, 1) < 1.0 / rtol
+    except np.linalg.LinAlgError:
+        ok = False
+    if not ok:
+        lam, V = np.linalg.eigh(G)
         keep = lam > rtol * max(float(lam[-1]), _EPS)
-        inv = (V[:, keep] / lam[keep]) @ V[:, keep].T
-        return J.T @ inv
-    lam, V = np.linalg.eigh(J.T @ J)
-    keep = lam > rtol * max(float(lam[-1]), _EPS)
-    return ((V[:, keep] / lam[keep]) @ V[:, keep].T) @ J.T
+        Ginv = (V[:, keep] / lam[keep]) @ V[:, keep].T
+    return J.T @ Ginv if wide else Ginv @ J.T
 
 
 def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -146,6 +152,19 @@ def null1_apply(J1: np.ndarray, J1p: np.ndarray, x: np.ndarray) -> np.ndarray:
         return x
     flat = x.reshape(-1)
     return (flat - J1p @ (J1 @ flat)).reshape(x.shape)
+
+
+def null12_apply(u_fixed: np.ndarray, x: np.ndarray, rtol: float = 1e-9) -> np.ndarray:
+    """N12 x, N12 = projector onto null([J1; J2]) over the m movable vehicles.
+
+    null(J2) = {1 (x) a}; COLAV rows between two movable vehicles vanish on it, rows
+    u_k^T of pairs with an immovable vehicle (u_fixed, (k,3)) require u_k . a = 0:
+    N12 x = 1 (x) P mean(x), P = I3 - U^+ U (= N2 x when u_fixed is empty).
+    """
+    a = x.mean(axis=0)
+    if u_fixed.shape[0]:
+        a = a - pinv_rows(u_fixed, rtol) @ (u_fixed @ a)
+    return np.broadcast_to(a, x.shape).copy()
 
 
 # --- 2) formation keeping (24)-(29) ---------------------------------------------

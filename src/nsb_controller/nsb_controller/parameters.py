@@ -1,0 +1,144 @@
+"""The supervisor's ROS parameters: names, defaults, meaning, and the mapping to MissionConfig.
+
+ROS-free: the node declares every entry of ``SUPERVISOR_PARAMETERS`` (with its
+description and range) and hands the values, a flat ``{name: value}`` dict, to
+``mission_config_from_parameters``. Invalid values raise ValueError naming the parameter.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+from typing import Any, Dict, List, Mapping, NamedTuple, Optional, Tuple
+
+import numpy as np
+
+from .nsb import MissionConfig, NsbGains
+from .paths import _PATH_TYPES
+
+
+class ParameterSpec(NamedTuple):
+    name: str
+    default: Any
+    description: str
+    low: Optional[float] = None   # numeric range (inclusive), None = unbounded
+    high: Optional[float] = None
+    choices: Tuple[str, ...] = ()
+
+
+_G = NsbGains()
+SUPERVISOR_PARAMETERS: List[ParameterSpec] = [
+    ParameterSpec('vehicles', ['auv0', 'auv1', 'auv2'], 'vehicle names, in formation slot order'),
+    ParameterSpec('hand_length_m', 1.0, 'hand length h [m] used to form hand points from odometry', 0.2, 10.0),
+    ParameterSpec('rate_hz', 10.0, 'supervisor update rate [Hz] (by state stamps)', 0.1, 200.0),
+    ParameterSpec('state_timeout_s', 1.0, 'a vehicle whose odometry is older than this is stale [s]', 0.01, 60.0),
+    ParameterSpec('lockstep_wait_s', 0.3, 'wall time to wait for missing odometry of a step [s]', 0.001, 10.0),
+    ParameterSpec('markers_rate_hz', 5.0, 'rate of /fleet/markers [Hz]', 0.0, 100.0),
+    ParameterSpec('formation.offsets_path', [0.0, 10.0, 5.0, 0.0, -10.0, 5.0, 0.0, 0.0, -10.0],
+                  'slot offsets p_f,i in the formation frame, 3 per vehicle [m]; must sum to zero (24)-(25)'),
+    ParameterSpec('d_colav_m', 10.0, 'inter-vehicle collision avoidance distance d_COLAV [m] (20)-(21)', 0.1, 1e4),
+    ParameterSpec('u_los_mps', 1.0, 'path-following speed U_LOS [m/s] (32)', 0.01, 10.0),
+    ParameterSpec('lookahead_m', 15.0, 'LOS look-ahead Delta_0 [m] (34)', 0.1, 1e4),
+    ParameterSpec('k_xi', 0.5, 'path-parameter update gain k_xi (39)', 0.0, 100.0),
+    ParameterSpec('max_vertical_speed_mps', 0.0,
+                  'limit on the vertical LOS speed [m/s], 0 = no limit (keeps pitch flyable)', 0.0, 10.0),
+    ParameterSpec('xi0', math.nan, 'initial path parameter; NaN = closest path point to the barycenter'),
+    ParameterSpec('gains.lambda_p1', _G.lambda_p1, 'COLAV stiffness Lambda_p1 (23)', 1e-9, 1e3),
+    ParameterSpec('gains.lambda_d1', _G.lambda_d1, 'COLAV damping Lambda_d1 (23)', 1e-9, 1e3),
+    ParameterSpec('gains.lambda_p2', _G.lambda_p2, 'formation stiffness Lambda_p2 (28)', 1e-9, 1e3),
+    ParameterSpec('gains.lambda_d2', _G.lambda_d2, 'formation damping Lambda_d2 (28)', 1e-9, 1e3),
+    ParameterSpec('gains.v2_max', _G.v2_max, 'formation acceleration saturation v_2max (28)', 1e-9, 1e3),
+    ParameterSpec('gains.lambda_p3', _G.lambda_p3, 'path velocity gain Lambda_p3 (31)', 1e-9, 1e3),
+    ParameterSpec('gains.lambda_i3', _G.lambda_i3, 'path integral gain Lambda_i3 (31)', 1e-9, 1e3),
+    ParameterSpec('obstacle_avoidance.alpha_min_deg', 20.0, 'activation cone angle alpha_min [deg] (41)', 0.01, 89.9),
+    ParameterSpec('obstacle_avoidance.cone_profile', 'c1',
+                  "cone angle law: 'c1' (smooth, default) or 'paper' (asin, eq. (41))", choices=('c1', 'paper')),
+    ParameterSpec('obstacle_avoidance.blend_m', 2.0, 'c1 profile: blend width outside r_o + r_f [m]', 1e-3, 1e3),
+    ParameterSpec('obstacle_avoidance.recovery_slope_rad_per_m', 0.1,
+                  'c1 profile: extra cone angle per metre inside r_o + r_f [rad/m]', 0.0, 10.0),
+    ParameterSpec('obstacle_avoidance.exit_margin_deg', 5.0, 'hysteresis on leaving the collision cone [deg]',
+                  0.0, 45.0),
+    ParameterSpec('obstacle_avoidance.alpha_margin_deg', 2.0, 'hysteresis on alpha_min [deg]', 0.0, 45.0),
+    ParameterSpec('path.type', 'spiral', 'path shape', choices=tuple(sorted(_PATH_TYPES))),
+]
+
+
+def path_parameter_specs(path_type: str) -> List[ParameterSpec]:
+    """``path.<field>`` parameters of one path type, from the path class's fields and defaults."""
+    if path_type not in _PATH_TYPES:
+        raise ValueError(f'parameter path.type: {path_type!r} is not one of {sorted(_PATH_TYPES)}')
+    specs = []
+    for field in dataclasses.fields(_PATH_TYPES[path_type]):
+        default = field.default
+        if default is None:
+            default = math.nan          # optional value: NaN = unset
+        elif isinstance(default, tuple):
+            default = [float(v) for v in default]
+        elif isinstance(default, bool):
+            pass
+        elif isinstance(default, int):
+            default = int(default)
+        else:
+            default = float(default)
+        specs.append(ParameterSpec(f'path.{field.name}', default, f'{path_type} path: {field.name}'))
+    return specs
+
+
+def _check_range(spec: ParameterSpec, value: Any) -> None:
+    if spec.choices and value not in spec.choices:
+        raise ValueError(f'parameter {spec.name}: {value!r} is not one of {list(spec.choices)}')
+    if spec.low is not None and isinstance(value, (int, float)) and not isinstance(value, bool):
+        if not (math.isfinite(value) and spec.low <= value <= spec.high):
+            raise ValueError(f'parameter {spec.name}: {value!r} is outside [{spec.low:g}, {spec.high:g}]')
+
+
+def validate_parameter(spec: ParameterSpec, value: Any) -> None:
+    _check_range(spec, value)
+
+
+def mission_config_from_parameters(values: Mapping[str, Any]) -> Tuple[List[str], MissionConfig]:
+    """Flat parameter values -> (vehicle names, MissionConfig). Raises ValueError naming the parameter."""
+    for spec in SUPERVISOR_PARAMETERS:
+        if spec.name in values:
+            _check_range(spec, values[spec.name])
+    vehicles = [str(v) for v in values['vehicles']]
+    n = len(vehicles)
+    if n == 0 or len(set(vehicles)) != n or not all(vehicles):
+        raise ValueError(f'parameter vehicles: need unique, non-empty names (got {vehicles})')
+    offsets = np.asarray(values['formation.offsets_path'], dtype=float)
+    if offsets.size != 3 * n:
+        raise ValueError(f'parameter formation.offsets_path: need 3 values per vehicle ({3 * n} for {n}), '
+                         f'got {offsets.size}')
+    path_type = values['path.type']
+    path: Dict[str, Any] = {'type': path_type}
+    for spec in path_parameter_specs(path_type):
+        value = values.get(spec.name, spec.default)
+        key = spec.name[len('path.'):]
+        if isinstance(value, float) and math.isnan(value):
+            continue                     # unset optional
+        path[key] = tuple(value) if isinstance(value, (list, tuple)) else value
+    gains = {name[len('gains.'):]: values[name] for name in values if name.startswith('gains.')}
+    oa = 'obstacle_avoidance.'
+    xi0 = values.get('xi0', math.nan)
+    vertical = values.get('max_vertical_speed_mps', 0.0)
+    try:
+        config = MissionConfig(
+            formation_offsets_path=offsets.reshape(n, 3), path=path, gains=gains,
+            d_colav=values['d_colav_m'], u_los=values['u_los_mps'], delta_0=values['lookahead_m'],
+            k_xi=values['k_xi'], alpha_min_rad=math.radians(values[oa + 'alpha_min_deg']),
+            cone_profile=values[oa + 'cone_profile'], cone_blend_m=values[oa + 'blend_m'],
+            cone_recovery_slope=values[oa + 'recovery_slope_rad_per_m'],
+            oa_exit_margin_rad=math.radians(values[oa + 'exit_margin_deg']),
+            oa_alpha_margin_rad=math.radians(values[oa + 'alpha_margin_deg']),
+            max_vertical_speed_mps=vertical if vertical > 0 else None,
+            xi0=None if math.isnan(xi0) else xi0)
+    except ValueError as err:
+        text = str(err)
+        # MissionConfig names its own fields; say which ROS parameter that is.
+        for field, parameter in (('formation_offsets_path', 'formation.offsets_path'),
+                                 ('d_colav', 'd_colav_m'), ('u_los', 'u_los_mps'),
+                                 ('delta_0', 'lookahead_m')):
+            text = text.replace(field, parameter)
+        if not text.startswith('parameter '):
+            text = f'parameter {text}'
+        raise ValueError(text) from None
+    return vehicles, config

@@ -1,0 +1,383 @@
+"""nsb_supervisor: the central NSB supervisor (COLAV > formation keeping > path following).
+
+Subscribes /<v>/odom for every vehicle of the ``vehicles`` parameter and /obstacles.
+Publishes /<v>/hand_accel_cmd (geometry_msgs/AccelStamped, mu in world_ned) for every vehicle,
+/fleet/status (fleet_msgs/FleetStatus), /fleet/path (nav_msgs/Path, latched),
+/fleet/markers (visualization_msgs/MarkerArray) and /diagnostics.
+
+Updates are driven by state stamps: when every non-stale vehicle's odometry for stamp t is
+in (or ``lockstep_wait_s`` of wall time has passed), it computes mu from the states at t and
+stamps it t, so the hand-position controllers can answer the simulator in lockstep. Between
+updates at ``rate_hz`` it re-sends the held mu with the newer stamp (zero-order hold).
+A vehicle whose odometry is older than ``state_timeout_s`` is stale: flagged in status and
+diagnostics, left out of formation and path tasks (others keep their slots), still avoided,
+and its mu is zero. Nothing non-finite is ever published.
+"""
+from __future__ import annotations
+
+import math
+import sys
+import time
+from typing import Dict, List, Optional
+
+import numpy as np
+import rclpy
+from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParametersResult
+from rclpy.exceptions import InvalidParameterValueException
+from rclpy.executors import ExternalShutdownException
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
+
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import AccelStamped, PoseStamped
+from nav_msgs.msg import Odometry, Path
+from visualization_msgs.msg import Marker, MarkerArray
+
+from auv_model.kinematics import hand_point_and_velocity
+from auv_model.lauv import rotation_matrices
+from fleet_common import conversions as cv
+from fleet_common import diagnostics as diag
+from fleet_common import validation as val
+from fleet_common.qos import COMMAND_QOS, LATCHED_QOS, STATE_QOS, STATUS_QOS
+from fleet_msgs.msg import FleetStatus, ObstacleTrackArray
+
+from .nsb import NsbSupervisor
+from .parameters import (SUPERVISOR_PARAMETERS, ParameterSpec, mission_config_from_parameters,
+                         path_parameter_specs, validate_parameter)
+
+NS_PER_S = 1_000_000_000
+
+
+def _descriptor(spec: ParameterSpec) -> ParameterDescriptor:
+    text = spec.description + (f" (one of: {', '.join(spec.choices)})" if spec.choices else '')
+    descriptor = ParameterDescriptor(description=text)
+    if spec.low is not None and isinstance(spec.default, float):
+        descriptor.floating_point_range = [FloatingPointRange(from_value=float(spec.low),
+                                                              to_value=float(spec.high))]
+    return descriptor
+
+
+class NsbSupervisorNode(Node):
+
+    def __init__(self):
+        super().__init__('nsb_supervisor')
+        for spec in SUPERVISOR_PARAMETERS:
+            self.declare_parameter(spec.name, spec.default, _descriptor(spec))
+        path_type = self.get_parameter('path.type').value
+        self.path_specs = path_parameter_specs(path_type)
+        for spec in self.path_specs:
+            self.declare_parameter(spec.name, spec.default, _descriptor(spec))
+        values = self._parameter_values()
+        self.names, config = mission_config_from_parameters(values)
+        self.n = len(self.names)
+        self.core = NsbSupervisor(config)
+        self.h = values['hand_length_m']
+        self.period_ns = int(round(NS_PER_S / values['rate_hz']))
+        self.state_timeout_ns = int(values['state_timeout_s'] * NS_PER_S)
+        self.lockstep_wait_s = values['lockstep_wait_s']
+        markers_rate = values['markers_rate_hz']
+        self.markers_period_ns = int(NS_PER_S / markers_rate) if markers_rate > 0 else None
+        self.index = {name: i for i, name in enumerate(self.names)}
+
+        self.rejections = diag.RejectionCounter(self.get_logger())
+        # Latest accepted state per vehicle: stamp, hand position, ground hand velocity.
+        self.stamp_ns = np.full(self.n, -1, dtype=np.int64)
+        self.p_ned = np.zeros((self.n, 3))
+        self.v_ned = np.zeros((self.n, 3))
+        self.obstacle_ids: List[str] = []
+        self.obstacle_rows = np.zeros((0, 8))
+        self.obstacle_stamp_ns = 0
+        self.pending_ns: Optional[int] = None
+        self.pending_since = 0.0
+        self.last_update_ns: Optional[int] = None
+        self.last_sent_ns: Optional[int] = None
+        self.last_output = None
+        self.mu_ned = np.zeros((self.n, 3))
+        self.stale = np.zeros(self.n, bool)
+        self.last_markers_ns: Optional[int] = None
+        self.last_diag_ns: Optional[int] = None
+        self.updates = 0
+        self.accel_msgs = [AccelStamped() for _ in self.names]
+
+        self.mu_pubs = [self.create_publisher(AccelStamped, f'/{name}/hand_accel_cmd', COMMAND_QOS)
+                        for name in self.names]
+        for name in self.names:
+            self.create_subscription(Odometry, f'/{name}/odom',
+                                     lambda msg, vehicle=name: self._on_odom(vehicle, msg), STATE_QOS)
+        self.create_subscription(ObstacleTrackArray, '/obstacles', self._on_obstacles, LATCHED_QOS)
+        self.status_pub = self.create_publisher(FleetStatus, '/fleet/status', STATUS_QOS)
+        self.path_pub = self.create_publisher(Path, '/fleet/path', LATCHED_QOS)
+        self.markers_pub = self.create_publisher(MarkerArray, '/fleet/markers', 10)
+        self.diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
+        # Wall-clock waits must fire even while sim time stands still (lockstep).
+        self.create_timer(0.02, self._on_wall_timer, clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+        self._publish_path()
+        self.get_logger().info(
+            f'supervising {self.n} vehicles ({", ".join(self.names)}) on a {path_type} path at '
+            f'{values["rate_hz"]:g} Hz, d_COLAV {values["d_colav_m"]:g} m, U_LOS {values["u_los_mps"]:g} m/s')
+
+    # ---------------------------------------------------------------- parameters
+    def _parameter_values(self) -> Dict[str, object]:
+        names = [spec.name for spec in SUPERVISOR_PARAMETERS] + [spec.name for spec in self.path_specs]
+        return {name: self.get_parameter(name).value for name in dict.fromkeys(names)}
+
+    def _on_set_parameters(self, params):
+        """Gains and mission values can be tuned live; the new set is validated as a whole."""
+        specs = {spec.name: spec for spec in SUPERVISOR_PARAMETERS + self.path_specs}
+        values = self._parameter_values()
+        for param in params:
+            if param.name in ('vehicles', 'path.type', 'use_sim_time'):
+                if param.name == 'use_sim_time':
+                    continue
+                return SetParametersResult(successful=False,
+                                           reason=f'{param.name} is read at start-up; restart the supervisor')
+            if param.name in specs:
+                try:
+                    validate_parameter(specs[param.name], param.value)
+                except ValueError as err:
+                    return SetParametersResult(successful=False, reason=str(err))
+            values[param.name] = param.value
+        try:
+            _, config = mission_config_from_parameters(values)
+        except ValueError as err:
+            return SetParametersResult(successful=False, reason=str(err))
+        if self.core.initialized:
+            # Keep xi and p_v: a retune must not restart the mission.
+            xi, p_v = self.core.xi, self.core.p_v_ned.copy()
+            self.core = NsbSupervisor(config)
+            self.core.initialize(self.p_ned, ~self.stale, xi0=xi)
+            self.core.p_v_ned = p_v
+        else:
+            self.core = NsbSupervisor(config)
+        self.h = values['hand_length_m']
+        self.period_ns = int(round(NS_PER_S / values['rate_hz']))
+        self.state_timeout_ns = int(values['state_timeout_s'] * NS_PER_S)
+        self.lockstep_wait_s = values['lockstep_wait_s']
+        return SetParametersResult(successful=True)
+
+    # ---------------------------------------------------------------- inputs
+    def _on_odom(self, vehicle: str, msg: Odometry):
+        i = self.index[vehicle]
+        topic = f'/{vehicle}/odom'
+        t_ns = cv.stamp_to_ns(msg.header.stamp)
+        eta, q, nu, omega = cv.odometry_to_arrays(msg)
+        problem = val.first_problem(
+            val.check_frame('header.frame_id', msg.header.frame_id, cv.WORLD_FRAME),
+            val.check_frame('child_frame_id', msg.child_frame_id, cv.body_frame(vehicle)),
+            val.check_stamp(t_ns, int(self.stamp_ns[i]) if self.stamp_ns[i] >= 0 else None, None),
+            val.check_odometry(eta, q, nu, omega))
+        if problem:
+            self.rejections.reject(topic, problem)
+            return
+        R = rotation_matrices((q / np.linalg.norm(q))[None, :])
+        p, v = hand_point_and_velocity(R, eta[None, :], nu[None, :], omega[None, :], self.h)
+        self.p_ned[i] = p[0]
+        self.v_ned[i] = v[0]
+        self.stamp_ns[i] = t_ns
+        if self.pending_ns is None or t_ns > self.pending_ns:
+            self.pending_ns = t_ns
+            self.pending_since = time.monotonic()
+        self._maybe_update(waited=False)
+
+    def _on_obstacles(self, msg: ObstacleTrackArray):
+        ids, rows = cv.obstacles_to_array(msg)
+        problem = val.first_problem(val.check_frame('header.frame_id', msg.header.frame_id, cv.WORLD_FRAME),
+                                    val.check_obstacles(ids, rows))
+        for k, track in enumerate(msg.obstacles):
+            problem = problem or val.check_frame(f'obstacles[{k}].header.frame_id', track.header.frame_id,
+                                                 cv.WORLD_FRAME)
+        if problem:
+            self.rejections.reject('/obstacles', problem)
+            return
+        self.obstacle_ids, self.obstacle_rows = ids, rows
+        self.obstacle_stamp_ns = cv.stamp_to_ns(msg.header.stamp)
+
+    def _on_wall_timer(self):
+        self._maybe_update(waited=True)
+
+    # ---------------------------------------------------------------- update
+    def _maybe_update(self, waited: bool):
+        t_ns = self.pending_ns
+        if t_ns is None or t_ns == self.last_sent_ns:
+            return
+        fresh = self.stamp_ns == t_ns
+        never_seen = self.stamp_ns < 0
+        too_old = ~never_seen & (t_ns - self.stamp_ns > self.state_timeout_ns)
+        waiting_for = ~fresh & ~too_old          # includes vehicles not heard from yet
+        stale = too_old | never_seen
+        if np.any(waiting_for) and not (waited and time.monotonic() - self.pending_since >= self.lockstep_wait_s):
+            return
+        self._update(t_ns, stale)
+
+    def _update(self, t_ns: int, stale: np.ndarray):
+        newly_stale = stale & ~self.stale
+        recovered = ~stale & self.stale
+        for i in np.flatnonzero(newly_stale):
+            self.get_logger().warning(f'{self.names[i]}: no odometry for more than '
+                                      f'{self.state_timeout_ns / NS_PER_S:g} s; flagged stale, '
+                                      'left out of formation and path following')
+        for i in np.flatnonzero(recovered):
+            self.get_logger().info(f'{self.names[i]}: odometry is back; rejoining the formation')
+        self.stale = stale
+        active = ~stale
+        due = self.last_update_ns is None or t_ns - self.last_update_ns >= self.period_ns - self.period_ns // 100
+        if (due or np.any(newly_stale) or np.any(recovered)) and np.any(active):
+            dt = (t_ns - self.last_update_ns) / NS_PER_S if self.last_update_ns is not None else self.period_ns / NS_PER_S
+            dt = min(max(dt, 1e-3), 10.0)
+            obstacles = self._obstacles_at(t_ns)
+            output = self.core.step(self.p_ned, self.v_ned, obstacles, dt=dt, active_mask=active)
+            mu = np.where(active[:, None], output.mu_ned, 0.0)
+            if np.all(np.isfinite(mu)):
+                self.mu_ned = mu
+                self.last_output = output
+                self.last_update_ns = t_ns
+                self.updates += 1
+                self._publish_status(t_ns, output)
+            else:  # never send NaN on: hold the last command
+                self.rejections.reject('nsb core', 'non-finite mu computed; holding the last command')
+        elif not np.any(active):
+            self.mu_ned = np.zeros((self.n, 3))
+        self.last_sent_ns = t_ns
+        for i in range(self.n):
+            self.mu_pubs[i].publish(cv.array_to_accel(t_ns, self.mu_ned[i], self.accel_msgs[i]))
+        if self.markers_period_ns and (self.last_markers_ns is None or
+                                       t_ns - self.last_markers_ns >= self.markers_period_ns):
+            self.last_markers_ns = t_ns
+            self._publish_markers(t_ns)
+        if self.last_diag_ns is None or t_ns - self.last_diag_ns >= NS_PER_S:
+            self.last_diag_ns = t_ns
+            self._publish_diagnostics(t_ns)
+
+    def _obstacles_at(self, t_ns: int) -> np.ndarray:
+        rows = self.obstacle_rows.copy()
+        if len(rows):
+            # Constant-velocity model: bring each track to the state stamp.
+            rows[:, :3] += rows[:, 3:6] * ((t_ns - self.obstacle_stamp_ns) / NS_PER_S)
+        return rows
+
+    # ---------------------------------------------------------------- output
+    def _publish_status(self, t_ns: int, out):
+        msg = FleetStatus()
+        msg.header.stamp = cv.ns_to_stamp(t_ns)
+        msg.header.frame_id = cv.WORLD_FRAME
+        msg.vehicle_names = list(self.names)
+        msg.xi = float(out.xi)
+        msg.xi_rate = float(out.xi_dot)
+        cv.set_point(msg.barycenter_ned, out.barycenter_ned)
+        cv.set_point(msg.path_point_ned, self.core.config.path.position(out.xi))
+        cv.set_vector3(msg.path_error_path, out.path_error_path)
+        msg.path_error_m = float(out.path_error)
+        cv.set_vector3(msg.los_velocity_ned, out.v_los_ned)
+        msg.formation_error_m = float(out.formation_error)
+        per_vehicle = np.linalg.norm(self.p_ned - out.desired_positions_ned, axis=1)
+        msg.formation_error_per_vehicle_m = [float(e) if a else math.nan
+                                             for e, a in zip(per_vehicle, out.active_mask)]
+        active = np.flatnonzero(out.active_mask)
+        if len(active) > 1:
+            diff = self.p_ned[active][:, None, :] - self.p_ned[active][None, :, :]
+            dist = np.linalg.norm(diff, axis=2)
+            msg.min_inter_vehicle_distance_m = float(np.min(dist[np.triu_indices(len(active), 1)]))
+        else:
+            msg.min_inter_vehicle_distance_m = math.inf
+        pairs = np.asarray(out.colav_pairs, dtype=int).reshape(-1, 2)
+        msg.colav_pair_first = [int(i) for i in pairs[:, 0]]
+        msg.colav_pair_second = [int(j) for j in pairs[:, 1]]
+        msg.colav_active = bool(out.colav_active)
+        msg.formation_active = bool(out.formation_active)
+        msg.path_following_active = bool(out.path_active)
+        msg.obstacle_avoidance_active = bool(out.obstacle_avoidance_active)
+        k = int(out.oa_obstacle_index)
+        msg.avoided_obstacle_id = self.obstacle_ids[k] if 0 <= k < len(self.obstacle_ids) else ''
+        msg.avoidance_side = int(out.oa_side)
+        msg.stale_vehicles = [name for name, s in zip(self.names, self.stale) if s]
+        msg.rejected_messages = int(self.rejections.total)
+        self.status_pub.publish(msg)
+
+    def _publish_path(self):
+        path = self.core.config.path
+        lo, hi = path.xi_search_interval
+        msg = Path()
+        msg.header.frame_id = cv.WORLD_FRAME
+        for point in path.position(np.linspace(lo, hi, 400)):
+            pose = PoseStamped()
+            pose.header.frame_id = cv.WORLD_FRAME
+            cv.set_point(pose.pose.position, point)
+            pose.pose.orientation.w = 1.0
+            msg.poses.append(pose)
+        self.path_pub.publish(msg)
+
+    def _publish_markers(self, t_ns: int):
+        stamp = cv.ns_to_stamp(t_ns)
+        markers = MarkerArray()
+
+        def marker(ns, ident, kind, position, scale, rgba):
+            m = Marker()
+            m.header.stamp = stamp
+            m.header.frame_id = cv.WORLD_FRAME
+            m.ns, m.id, m.type, m.action = ns, ident, kind, Marker.ADD
+            cv.set_point(m.pose.position, position)
+            m.pose.orientation.w = 1.0
+            m.scale.x, m.scale.y, m.scale.z = scale
+            m.color.r, m.color.g, m.color.b, m.color.a = rgba
+            markers.markers.append(m)
+            return m
+
+        for i, name in enumerate(self.names):
+            m = marker('vehicles', i, Marker.SPHERE, self.p_ned[i], (2.0, 2.0, 2.0),
+                       (0.5, 0.5, 0.5, 1.0) if self.stale[i] else (1.0, 0.6, 0.0, 1.0))
+            m.text = name
+            if self.last_output is not None:
+                marker('formation_slots', i, Marker.SPHERE, self.last_output.desired_positions_ned[i],
+                       (1.0, 1.0, 1.0), (0.0, 0.8, 0.2, 0.6))
+        rows = self._obstacles_at(t_ns)
+        for k, row in enumerate(rows):
+            marker('obstacles', k, Marker.CYLINDER, row[:3], (2 * row[6], 2 * row[6], 60.0), (0.6, 0.2, 0.2, 0.9))
+            marker('avoidance_radius', k, Marker.CYLINDER, row[:3], (2 * row[7], 2 * row[7], 1.0),
+                   (1.0, 0.0, 0.0, 0.25))
+        self.markers_pub.publish(markers)
+
+    def _publish_diagnostics(self, t_ns: int):
+        stale_names = [name for name, s in zip(self.names, self.stale) if s]
+        rejected = self.rejections.total
+        level = diag.WARN if (stale_names or rejected) else diag.OK
+        parts = []
+        if stale_names:
+            parts.append(f'stale: {", ".join(stale_names)}')
+        if rejected:
+            parts.append(f'{rejected} rejected messages')
+        out = self.last_output
+        values = [('updates', self.updates), ('stale vehicles', ','.join(stale_names) or '-')]
+        if out is not None:
+            values += [('xi', f'{out.xi:.3f}'), ('formation error [m]', f'{out.formation_error:.3f}'),
+                       ('path error [m]', f'{out.path_error:.3f}'), ('colav active', out.colav_active),
+                       ('obstacle avoidance active', out.obstacle_avoidance_active)]
+        statuses = [diag.make_status('nsb_supervisor', 'fleet', level, '; '.join(parts) or 'ok',
+                                     values + list(self.rejections.key_values()))]
+        for i, name in enumerate(self.names):
+            statuses.append(diag.make_status(
+                f'nsb_supervisor: {name}', name, diag.STALE if self.stale[i] else diag.OK,
+                'stale odometry' if self.stale[i] else 'ok',
+                [('last odometry stamp [s]', f'{self.stamp_ns[i] / NS_PER_S:.2f}')]))
+        self.diag_pub.publish(diag.make_array(cv.ns_to_stamp(t_ns), statuses))
+
+
+def main(args=None):
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = NsbSupervisorNode()
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except (ValueError, OSError, InvalidParameterValueException) as err:
+        print(f'nsb_supervisor: invalid configuration: {err}', file=sys.stderr)
+        sys.exit(2)
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == '__main__':
+    main()

@@ -1,0 +1,185 @@
+"""Collision-cone obstacle avoidance (40)-(46): cone profiles, corrected (46),
+analytic (43) against finite differences, side selection, hysteresis, urgency."""
+import math
+
+import numpy as np
+import pytest
+
+from _traj import Trajectory
+from nsb_controller import tasks
+from nsb_controller.obstacle_avoidance import (AvoidanceConfig, ObstacleAvoidance, cone_angle,
+                                               validate_obstacles)
+from nsb_controller.paths import StraightLinePath, SpiralPath
+
+R = 31.0
+C1 = AvoidanceConfig(cone_profile="c1")
+PAPER = AvoidanceConfig(cone_profile="paper")
+
+
+@pytest.mark.parametrize("cfg", [C1, PAPER], ids=["c1", "paper"])
+def test_cone_angle_slope_matches_finite_differences(cfg):
+    d = np.concatenate([np.linspace(R - 8, R - 0.05, 30), np.linspace(R + 0.05, R + 60, 80)])
+    if cfg.cone_profile == "paper":
+        d = d[np.abs(d - R) > 0.2]
+    h = 1e-6
+    a, s = cone_angle(d, R, cfg)
+    fd = (cone_angle(d + h, R, cfg)[0] - cone_angle(d - h, R, cfg)[0]) / (2 * h)
+    np.testing.assert_allclose(s, fd, rtol=1e-5, atol=1e-7)
+    da = np.diff(a[np.argsort(d)])
+    if cfg.cone_profile == "c1":
+        assert np.all(da < 0)                                # strictly decreasing in d
+    else:
+        assert np.all(da <= 0)                               # flat pi/2 inside the disc
+
+
+def test_c1_profile_joins_with_matching_value_and_slope():
+    b = C1.blend_m
+    for d0 in (R, R + b):
+        lo, hi = cone_angle(np.array([d0 - 1e-9, d0 + 1e-9]), R, C1)
+        assert abs(lo[0] - lo[1]) < 1e-7 and abs(hi[0] - hi[1]) < 1e-6
+    a, _ = cone_angle(np.array([R, R + b + 5.0]), R, C1)
+    assert a[0] == pytest.approx(math.pi / 2)
+    assert a[1] == pytest.approx(math.asin(R / (R + b + 5.0)))
+    inside, _ = cone_angle(np.array([R - 1.0, 0.0]), R, C1)
+    assert math.pi / 2 < inside[0] < inside[1] <= math.pi / 2 + C1.recovery_cap_rad
+
+
+def test_paper_profile_is_plain_asin():
+    d = np.array([R - 3.0, R + 0.5, R + 10.0, 500.0])
+    a, s = cone_angle(d, R, PAPER)
+    np.testing.assert_allclose(a[1:], np.arcsin(R / d[1:]))
+    assert a[0] == math.pi / 2 and s[0] == 0.0
+    # corrected (46): d alpha/dt = -R p.pdot / (|p|^2 sqrt(|p|^2 - R^2)), > 0 when approaching
+    p_rel, pdot = np.array([40.0, 5.0]), np.array([-1.0, 0.2])
+    dd = np.linalg.norm(p_rel)
+    alpha_dot = cone_angle(np.array([dd]), R, PAPER)[1][0] * (p_rel @ pdot) / dd
+    expect = -R * (p_rel @ pdot) / (dd**2 * math.sqrt(dd**2 - R**2))
+    assert alpha_dot == pytest.approx(expect) and alpha_dot > 0
+
+
+def _run_oa(cfg, st, obstacles, r_f=11.0):
+    oa = ObstacleAvoidance(cfg)
+    fr = st["fr"]
+    v, dv = tasks.los_velocity(fr, st["e"], st["e_dot"], st["xi_dot"], 1.0, 15.0)
+    res = oa.step(st["p_b"], st["pdot_b"], v, dv, float(fr.psi), obstacles,
+                  np.arange(len(obstacles)), r_f)
+    return res
+
+
+# obstacle placed at distance d_target (relative to R = r_o + r_f) nearly ahead of p_b(t*)
+REGIONS = [("far", 25.0), ("blend", 1.0), ("inside_disc", -2.5)]
+
+
+@pytest.mark.parametrize("cfg", [C1, PAPER], ids=["c1", "paper"])
+@pytest.mark.parametrize("region, gap", REGIONS, ids=[r[0] for r in REGIONS])
+@pytest.mark.parametrize("v_obs", [(0.0, 0.0), (0.15, -0.3)], ids=["static", "moving"])
+def test_avoidance_velocity_derivative_matches_finite_differences(cfg, region, gap, v_obs):
+    if cfg.cone_profile == "paper" and region == "blend":
+        gap = 4.0
+    path = StraightLinePath(start=(0, 0, 20), direction=(1, 0.2, 0.05))
+    traj = Trajectory(path, 10.0, [1.0, 3.0, -1.0], [0.9, 0.35, 0.05], [0.3, 0.2, 0.0],
+                      t_end=0.004, h=5e-4)
+    j = 4
+    r_o, r_f = 20.0, 11.0
+    st = traj.state(j)
+    ahead = st["fr"].R[:2, 0] / np.linalg.norm(st["fr"].R[:2, 0])
+    rot = np.array([[math.cos(0.1), -math.sin(0.1)], [math.sin(0.1), math.cos(0.1)]])
+    po0 = st["p_b"][:2] + (r_o + r_f + gap) * (rot @ ahead)
+    vo = np.array(v_obs)
+
+    def obs_at(t):
+        xy = po0 + vo * (t - st["t"])
+        return np.array([[xy[0], xy[1], 0.0, vo[0], vo[1], 0.0, 10.0, r_o]])
+
+    res = [_run_oa(cfg, traj.state(k), obs_at(traj.ts[k]), r_f) for k in (j - 2, j, j + 2)]
+    assert all(r.active for r in res) and len({r.side for r in res}) == 1
+    assert res[1].in_disc == (gap < 0)
+    dt = traj.ts[j + 2] - traj.ts[j - 2]
+    fd = (res[2].v_xy - res[0].v_xy) / dt
+    np.testing.assert_allclose(res[1].dv_xy, fd, rtol=1e-4, atol=1e-6)
+    # (42): speed of the relative velocity is kept
+    fr = st["fr"]
+    v, _ = tasks.los_velocity(fr, st["e"], st["e_dot"], st["xi_dot"], 1.0, 15.0)
+    assert np.linalg.norm(res[1].v_xy - vo) == pytest.approx(np.linalg.norm(v[:2] - vo))
+
+
+def _static_scene(obstacles, p_b=(0.0, 0.0), v_los=(1.0, 0.0), heading=0.0, cfg=C1,
+                  oa=None, r_f=5.0):
+    oa = oa or ObstacleAvoidance(cfg)
+    obs = np.array(obstacles, float)
+    p = np.array([*p_b, 10.0])
+    v = np.array([*v_los, 0.0])
+    return oa, oa.step(p, v, v, np.zeros(3), heading, obs, np.arange(len(obs)), r_f)
+
+
+def test_side_selection_deviates_least_from_tangent_and_is_kept():
+    # obstacle slightly to the +y side of the path (+x): pass it on the -y side
+    _, res = _static_scene([[50.0, 4.0, 0, 0, 0, 0, 5.0, 15.0]])
+    assert res.active and res.side == -1
+    psi = math.atan2(res.v_xy[1], res.v_xy[0])
+    assert psi < 0.0
+    oa, res = _static_scene([[50.0, -4.0, 0, 0, 0, 0, 5.0, 15.0]])
+    assert res.side == +1
+    # geometry now favours the other side, but the side is kept while active
+    _, res2 = _static_scene([[50.0, 4.0, 0, 0, 0, 0, 5.0, 15.0]], oa=oa)
+    assert res2.active and res2.side == +1
+
+
+def test_side_reference_vrel():
+    cfg = AvoidanceConfig(side_reference="vrel")
+    # tangent points +y but v_rel points +x: side follows v_rel
+    _, res = _static_scene([[50.0, 4.0, 0, 0, 0, 0, 5.0, 15.0]], heading=math.pi / 2, cfg=cfg)
+    assert res.side == -1
+
+
+def test_hysteresis_on_cone_exit():
+    obs = [[50.0, 0.0, 0, 0, 0, 0, 5.0, 15.0]]
+    alpha = math.asin(20.0 / 50.0)
+    just_out = alpha + 0.5 * C1.exit_margin_rad        # outside the cone, inside the margin
+    v_out = (math.cos(just_out), math.sin(just_out))
+    _, fresh = _static_scene(obs, v_los=v_out)
+    assert not fresh.active                            # would not activate ...
+    oa, res = _static_scene(obs)
+    assert res.active
+    _, res = _static_scene(obs, v_los=v_out, oa=oa)
+    assert res.active                                  # ... but stays active
+    far_out = alpha + 2.0 * C1.exit_margin_rad
+    _, res = _static_scene(obs, v_los=(math.cos(far_out), math.sin(far_out)), oa=oa)
+    assert not res.active
+
+
+def test_alpha_min_gate():
+    far = [[200.0, 0.0, 0, 0, 0, 0, 5.0, 15.0]]       # alpha = asin(20/200) < 20 deg
+    _, res = _static_scene(far)
+    assert not res.active
+    behind = [[-60.0, 0.0, 0, 0, 0, 0, 5.0, 15.0]]    # not on a collision course
+    _, res = _static_scene(behind)
+    assert not res.active
+
+
+def test_most_urgent_obstacle_is_the_largest_cone_angle():
+    obs = [[80.0, 0.0, 0, 0, 0, 0, 5.0, 15.0],       # alpha = asin(20/80)  = 14.5 deg
+           [50.0, 2.0, 0, 0, 0, 0, 5.0, 15.0],       # alpha = asin(20/50)  = 23.6 deg
+           [45.0, -1.0, 0, 0, 0, 0, 8.0, 25.0]]      # alpha = asin(30/45)  = 41.8 deg
+    _, res = _static_scene(obs)
+    assert res.active and res.index == 2
+    # switch only when another obstacle is clearly (switch margin) more urgent
+    oa, res = _static_scene(obs[:2])
+    assert res.index == 1
+    slightly = obs[:2] + [[52.0, 0.5, 0, 0, 0, 0, 5.5, 17.5]]   # alpha = 25.6 deg
+    _, res = _static_scene(slightly, oa=oa)
+    assert res.index == 1
+    _, res = _static_scene(obs, oa=oa)
+    assert res.index == 2
+
+
+@pytest.mark.parametrize("rows, msg", [
+    ([[0, 0, 0, 0, 0, 0, 5.0]], "rows"),
+    ([[0, 0, 0, 0, 0, 0, -1.0, 5.0]], "radius"),
+    ([[0, 0, 0, 0, 0, 0, 5.0, 4.0]], "avoidance_radius"),
+    ([[0, 0, float("nan"), 0, 0, 0, 5.0, 6.0]], "non-finite"),
+])
+def test_validate_obstacles(rows, msg):
+    with pytest.raises(ValueError, match=msg):
+        validate_obstacles(rows)
+    assert validate_obstacles(None).shape == (0, 8)
