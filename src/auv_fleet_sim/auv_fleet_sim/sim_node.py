@@ -21,6 +21,7 @@ import time
 import numpy as np
 import rclpy
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParametersResult
+from rclpy.exceptions import InvalidParameterValueException
 from rclpy.executors import ExternalShutdownException
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
@@ -353,7 +354,7 @@ def main(args=None):
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
-    except (ValueError, OSError) as err:
+    except (ValueError, OSError, InvalidParameterValueException) as err:
         # A bad parameter or parameter file: one clear line, exit code 2, no traceback.
         print(f'fleet_sim: invalid configuration: {err}', file=sys.stderr)
         sys.exit(2)
