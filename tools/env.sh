@@ -25,6 +25,12 @@ if [ -z "${AUV_FLEET_ENV_NO_WS:-}" ] && [ -f "$_auv_root/install/setup.bash" ]; 
   source "$_auv_root/install/setup.bash"
   [ -n "$_auv_u" ] && set -u
 fi
+# Our executables (what `ros2 run <pkg> <exe>` resolves) also on PATH, for machines without the ros2 CLI.
+for _auv_lib in "$_auv_root"/install/*/lib/*/; do
+  case "$_auv_lib" in *"/lib/python"*) continue ;; esac
+  [ -d "$_auv_lib" ] && PATH="${_auv_lib%/}:$PATH"
+done
+export PATH
 # Keep Fast DDS discovery on this host unless the user asks otherwise (Jazzy: ROS_AUTOMATIC_DISCOVERY_RANGE).
 export ROS_AUTOMATIC_DISCOVERY_RANGE="${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}"
-unset _auv_root _auv_mode _auv_sys _auv_u
+unset _auv_root _auv_mode _auv_sys _auv_u _auv_lib

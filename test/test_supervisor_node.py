@@ -1,0 +1,146 @@
+"""nsb_supervisor as its own process: fed odometry and obstacles from another process, it
+publishes mu for every vehicle and a status that matches the core, flags a vehicle whose
+odometry stops, never publishes NaN, and refuses invalid parameters naming them."""
+import numpy as np
+import pytest
+
+from harness import make_node, params_file, spin_until
+
+pytestmark = pytest.mark.ros
+
+NAMES = ['auv0', 'auv1', 'auv2']
+DT_NS = 100_000_000
+H = 1.0
+
+
+def supervisor_params(tmp_path, **extra):
+    from fleet_mission import scenario as scn
+    sc = scn.load(__import__('harness').REPO / 'config' / 'scenarios' / 'paper_spiral.yaml')
+    params = scn.supervisor_parameters(sc)
+    params.update({'lockstep_wait_s': 0.2, 'state_timeout_s': 0.5, **extra})
+    params = {k: ('.nan' if isinstance(v, float) and np.isnan(v) else v) for k, v in params.items()}
+    path = params_file(tmp_path / 'sup.yaml', 'nsb_supervisor', params)
+    path.write_text(path.read_text().replace("'.nan'", '.nan'))
+    return path
+
+
+class Fleet:
+    """Feeds straight-line odometry for the paper's start; collects mu and status."""
+
+    def __init__(self, context):
+        from fleet_common.qos import COMMAND_QOS, LATCHED_QOS, STATE_QOS, STATUS_QOS
+        from geometry_msgs.msg import AccelStamped
+        from nav_msgs.msg import Odometry
+        from fleet_msgs.msg import FleetStatus, ObstacleTrackArray
+        self.node, self.executor = make_node(context, 'fleet_feeder')
+        self.odom_pub = {v: self.node.create_publisher(Odometry, f'/{v}/odom', STATE_QOS) for v in NAMES}
+        self.obstacle_pub = self.node.create_publisher(ObstacleTrackArray, '/obstacles', LATCHED_QOS)
+        self.mu = {v: {} for v in NAMES}
+        self.status = {}
+        for v in NAMES:
+            self.node.create_subscription(AccelStamped, f'/{v}/hand_accel_cmd',
+                                          lambda m, v=v: self._on_mu(v, m), COMMAND_QOS)
+        self.node.create_subscription(FleetStatus, '/fleet/status', self._on_status, STATUS_QOS)
+        hands = np.array([-5.0, -100.0, 18.0]) + np.array([[0, -15, -7], [0, 15, -7], [0, 0, 14.0]])
+        self.eta0 = hands - np.array([H, 0, 0])
+        self.current = np.array([0.0, 0.25, 0.05])
+
+    def _on_mu(self, v, msg):
+        from fleet_common import conversions as cv
+        self.mu[v][cv.stamp_to_ns(msg.header.stamp)] = cv.accel_to_array(msg)
+
+    def _on_status(self, msg):
+        from fleet_common import conversions as cv
+        self.status[cv.stamp_to_ns(msg.header.stamp)] = msg
+
+    def state(self, k):
+        t = k * DT_NS * 1e-9
+        nu = np.array([1.0, 0.0, 0.0]) + self.current       # heading +x: body = world axes
+        eta = self.eta0 + nu * t
+        return eta, nu
+
+    def publish(self, k, vehicles=NAMES):
+        from fleet_common import conversions as cv
+        eta, nu = self.state(k)
+        for i, v in enumerate(NAMES):
+            if v in vehicles:
+                self.odom_pub[v].publish(cv.arrays_to_odometry(v, k * DT_NS, eta[i], [1.0, 0, 0, 0], nu, np.zeros(3)))
+
+    def publish_obstacle(self):
+        from fleet_common import conversions as cv
+        self.obstacle_pub.publish(cv.array_to_obstacles(0, ['cylinder'], [[100, -10, 0, 0, 0, 0, 10, 20]]))
+
+
+def test_mu_for_every_vehicle_and_status_match_the_core(procs, ros_in_test, tmp_path):
+    from nsb_controller.nsb import NsbSupervisor
+    from nsb_controller.parameters import mission_config_from_parameters
+    from fleet_mission import scenario as scn
+
+    proc = procs.start_node('sup', 'nsb_controller', 'nsb_supervisor',
+                            ['--params-file', str(supervisor_params(tmp_path))])
+    fleet = Fleet(ros_in_test)
+    assert spin_until(fleet.executor, lambda: all(fleet.node.count_subscribers(f'/{v}/odom') for v in NAMES)
+                      and fleet.node.count_subscribers('/obstacles'), 30, watch=[proc]), proc.log_tail()
+    fleet.publish_obstacle()
+    spin_until(fleet.executor, lambda: False, 0.5)
+    sc = scn.load(__import__('harness').REPO / 'config' / 'scenarios' / 'paper_spiral.yaml')
+    _, config = mission_config_from_parameters(scn.supervisor_parameters(sc))
+    core = NsbSupervisor(config)
+    obstacles = np.array([[100, -10, 0, 0, 0, 0, 10, 20.0]])
+    for k in range(15):
+        fleet.publish(k)
+        t_ns = k * DT_NS
+        assert spin_until(fleet.executor, lambda: all(t_ns in fleet.mu[v] for v in NAMES) and t_ns in fleet.status,
+                          10, watch=[proc]), proc.log_tail()
+        eta, nu = fleet.state(k)
+        out = core.step(eta + np.array([H, 0, 0]), np.tile(nu, (3, 1)), obstacles, dt=0.1)
+        got = np.array([fleet.mu[v][t_ns] for v in NAMES])
+        np.testing.assert_allclose(got, out.mu_ned, rtol=1e-9, atol=1e-12)
+        status = fleet.status[t_ns]
+        assert status.xi == pytest.approx(out.xi, abs=1e-12)
+        assert status.formation_error_m == pytest.approx(out.formation_error, abs=1e-9)
+        assert status.path_error_m == pytest.approx(out.path_error, abs=1e-9)
+        assert status.colav_active == out.colav_active
+        assert status.obstacle_avoidance_active == out.obstacle_avoidance_active
+        assert list(status.vehicle_names) == NAMES and not status.stale_vehicles
+        assert np.all(np.isfinite(got))
+
+
+def test_vehicle_whose_odometry_stops_is_flagged_and_others_commanded(procs, ros_in_test, tmp_path):
+    proc = procs.start_node('sup', 'nsb_controller', 'nsb_supervisor',
+                            ['--params-file', str(supervisor_params(tmp_path))])
+    fleet = Fleet(ros_in_test)
+    assert spin_until(fleet.executor, lambda: all(fleet.node.count_subscribers(f'/{v}/odom') for v in NAMES),
+                      30, watch=[proc])
+    for k in range(5):
+        fleet.publish(k)
+        assert spin_until(fleet.executor, lambda: k * DT_NS in fleet.status, 10, watch=[proc])
+    for k in range(5, 25):                       # auv1 falls silent
+        fleet.publish(k, vehicles=['auv0', 'auv2'])
+        assert spin_until(fleet.executor, lambda: all(k * DT_NS in fleet.mu[v] for v in NAMES), 10,
+                          watch=[proc]), proc.log_tail()
+    last = fleet.status[max(fleet.status)]
+    assert list(last.stale_vehicles) == ['auv1']
+    assert np.array_equal(fleet.mu['auv1'][24 * DT_NS], np.zeros(3))
+    for v in ('auv0', 'auv2'):
+        mu = fleet.mu[v][24 * DT_NS]
+        assert np.all(np.isfinite(mu)) and np.linalg.norm(mu) > 0
+    for k in range(25, 30):                      # auv1 is back: it rejoins
+        fleet.publish(k)
+        assert spin_until(fleet.executor, lambda: k * DT_NS in fleet.status, 10, watch=[proc])
+    assert not fleet.status[29 * DT_NS].stale_vehicles
+    log = proc.log_path.read_text()
+    assert 'auv1: no odometry' in log and 'rejoining' in log
+
+
+@pytest.mark.parametrize('name,value,expect', [
+    ('gains.lambda_p2', -0.25, 'gains.lambda_p2'),
+    ('formation.offsets_path', [0.0, 10.0, 5.0, 0.0, -10.0, 5.0, 0.0, 0.0, 0.0], 'sum to zero'),
+    ('formation.offsets_path', [0.0, 5.0, 0.0, 0.0, 5.0, 0.0, 0.0, -10.0, 0.0], 'duplicate'),
+    ('obstacle_avoidance.cone_profile', 'round', 'cone_profile'),
+])
+def test_invalid_parameters_are_refused_naming_them(procs, tmp_path, name, value, expect):
+    proc = procs.start_node('sup', 'nsb_controller', 'nsb_supervisor',
+                            ['--params-file', str(supervisor_params(tmp_path, **{name: value}))])
+    assert proc.popen.wait(30) == 2, proc.log_tail()
+    assert expect in proc.log_path.read_text()
