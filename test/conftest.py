@@ -50,7 +50,3 @@ def ros_in_test(ros_env, monkeypatch):
         yield context
     finally:
         rclpy.shutdown(context=context)
-
-
-def script(name: str):
-    return [sys.executable, str(SCRIPTS / name)]

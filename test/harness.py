@@ -10,8 +10,15 @@ import numpy as np
 import yaml
 
 REPO = Path(__file__).resolve().parents[1]
+SCRIPTS = Path(__file__).resolve().parent / 'scripts'
 NOMINAL = REPO / 'config' / 'vehicles' / 'lauv_nominal.yaml'
 VSIM = REPO / 'config' / 'vehicles' / 'lauv_vsim.yaml'
+
+
+def script(name: str) -> List[str]:
+    """argv to run one of test/scripts/ as its own process."""
+    import sys
+    return [sys.executable, str(SCRIPTS / name)]
 
 
 def params_file(path: Path, node: str, params: Dict) -> Path:

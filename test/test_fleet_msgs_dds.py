@@ -3,7 +3,7 @@ import subprocess
 
 import pytest
 
-from conftest import script
+from harness import script
 
 pytestmark = pytest.mark.ros
 

@@ -21,7 +21,7 @@ import time
 import numpy as np
 import rclpy
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParametersResult
-from rclpy.exceptions import InvalidParameterValueException
+from rclpy.exceptions import InvalidParameterValueException, ParameterUninitializedException
 from rclpy.executors import ExternalShutdownException
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
@@ -146,7 +146,10 @@ class FleetSimNode(Node):
         d('obstacle_period_s', 1.0, _positive('obstacle track publish period in sim time [s]'))
 
     def _array(self, name, default=()):
-        value = self.get_parameter(name).value
+        try:
+            value = self.get_parameter(name).value
+        except ParameterUninitializedException:   # typed, never set: e.g. no obstacles
+            value = None
         return list(default) if value is None else list(value)
 
     def _read_config(self) -> dict:

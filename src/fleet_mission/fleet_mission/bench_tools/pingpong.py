@@ -1,0 +1,107 @@
+"""Bare rclpy round trip between two OS processes (the floor under every lockstep hop).
+
+    python -m fleet_mission.bench_tools.pingpong echo
+    python -m fleet_mission.bench_tools.pingpong ping --count 2000 --warmup 200 --out rtt.json
+
+``echo`` republishes every geometry_msgs/AccelStamped from /bench/ping on /bench/pong.
+``ping`` publishes one message, spins a SingleThreadedExecutor until the reply with the
+same sequence number arrives, and records publish -> reply-callback time (perf_counter).
+QoS is the suite's command QoS (reliable, keep-last 10), i.e. what the lockstep hops use.
+Run both with the same ROS_DOMAIN_ID (the bench gives them one of their own).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(prog='pingpong')
+    parser.add_argument('role', choices=('ping', 'echo'))
+    parser.add_argument('--count', type=int, default=2000, help='measured round trips')
+    parser.add_argument('--warmup', type=int, default=200, help='round trips before measuring')
+    parser.add_argument('--reply-timeout', type=float, default=1.0, help='[s] before a ping counts as lost')
+    parser.add_argument('--match-timeout', type=float, default=30.0, help='[s] to wait for the echo')
+    parser.add_argument('--out', help='ping: JSON result file')
+    args = parser.parse_args(argv)
+
+    import rclpy
+    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+    from geometry_msgs.msg import AccelStamped
+    from fleet_common.qos import COMMAND_QOS
+
+    rclpy.init()
+    node = rclpy.create_node(f'bench_{args.role}')
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    try:
+        if args.role == 'echo':
+            pub = node.create_publisher(AccelStamped, '/bench/pong', COMMAND_QOS)
+            node.create_subscription(AccelStamped, '/bench/ping', pub.publish, COMMAND_QOS)
+            executor.spin()
+            return 0
+
+        reply = {'seq': -1, 't_ns': 0}
+
+        def on_pong(msg):
+            reply['t_ns'] = time.perf_counter_ns()
+            reply['seq'] = msg.header.stamp.nanosec
+
+        pub = node.create_publisher(AccelStamped, '/bench/ping', COMMAND_QOS)
+        node.create_subscription(AccelStamped, '/bench/pong', on_pong, COMMAND_QOS)
+        deadline = time.monotonic() + args.match_timeout
+        while pub.get_subscription_count() == 0 or node.count_publishers('/bench/pong') == 0:
+            if time.monotonic() > deadline:
+                print('pingpong: the echo process never appeared', file=sys.stderr)
+                return 1
+            executor.spin_once(timeout_sec=0.05)
+        msg = AccelStamped()
+        msg.header.frame_id = 'world_ned'
+        seq = 0
+
+        def round_trip():
+            nonlocal seq
+            seq += 1
+            msg.header.stamp.nanosec = seq
+            t0 = time.perf_counter_ns()
+            pub.publish(msg)
+            give_up = time.monotonic() + args.reply_timeout
+            while reply['seq'] != seq:
+                if time.monotonic() > give_up:
+                    return None
+                executor.spin_once(timeout_sec=args.reply_timeout)
+            return (reply['t_ns'] - t0) * 1e-3   # us
+
+        warm, lost_warm, deadline = 0, 0, time.monotonic() + args.match_timeout
+        while warm < args.warmup and time.monotonic() < deadline:
+            if round_trip() is None:
+                lost_warm += 1     # first pings may precede matching on the echo's side
+            else:
+                warm += 1
+        rtts, lost = [], 0
+        cpu0, wall0 = time.process_time(), time.monotonic()
+        for _ in range(args.count):
+            value = round_trip()
+            if value is None:
+                lost += 1
+            else:
+                rtts.append(value)
+        cpu1, wall1 = time.process_time(), time.monotonic()
+        result = {'rtt_us': rtts, 'lost': lost, 'lost_warmup': lost_warm, 'warmup': warm,
+                  'wall_s': wall1 - wall0, 'ping_cpu_s': cpu1 - cpu0}
+        if args.out:
+            with open(args.out, 'w') as fh:
+                json.dump(result, fh)
+        return 0 if rtts else 1
+    except (KeyboardInterrupt, ExternalShutdownException):
+        return 0
+    finally:
+        executor.shutdown()
+        node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == '__main__':
+    sys.exit(main())

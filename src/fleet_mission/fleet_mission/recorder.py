@@ -1,0 +1,581 @@
+"""Record ROS 2 topics into a rosbag2 bag (MCAP storage) with plain rclpy and ``rosbags``.
+
+``ros2 bag`` is not available from the PyPI wheels, so missions record with this node.
+Every subscription is ``raw=True``: the serialized CDR a publisher sent is written to
+the bag unchanged, so the bag is what ``ros2 bag record`` would have produced and
+plays back / reads with ``ros2 bag``, ``rosbags`` or any MCAP tool.
+
+* Log time of every message = wall-clock receive time (``time.time_ns()``); the
+  messages' own header stamps carry sim time.
+* Message definitions (and RIHS01 type hashes) come from a ``rosbags`` typestore:
+  the ROS 2 Jazzy standard types plus every ``.msg`` of ``fleet_msgs`` (and of any
+  other package a discovered type lives in), read from the installed share folders.
+* QoS: ``/obstacles`` and ``/fleet/path`` are latched (reliable, transient local,
+  depth 1); everything else is reliable, volatile, keep-last 100. Topics found only
+  through graph discovery adapt to their publishers (best effort if one is).
+  The publishers' offered QoS profiles are stored with each connection.
+* Robustness: SIGINT, SIGTERM and SIGHUP only set a flag; the spin loop ends and the
+  bag is closed (index + ``metadata.yaml`` written). MCAP chunks are flushed to disk
+  about once a second, so a crash of any *other* process never costs data, and even
+  a SIGKILL of the recorder leaves the chunks on disk (recoverable with ``mcap
+  recover`` / ``ros2 bag reindex``).
+
+Usage::
+
+    python -m fleet_mission.recorder --out DIR --topics /a /b:pkg/msg/Type ...
+    python -m fleet_mission.recorder --out DIR --all-vehicle-topics auv0 auv1 auv2
+    python -m fleet_mission.recorder --out DIR --all
+    (options: --meta KEY=VALUE ... into metadata.yaml custom_data, --no-discovery,
+     --executor events|single, --flush-period S, --log-level, and --ros-args ...)
+
+The default executor is rclpy's EventsExecutor (about 10k messages/s recorded without
+loss on a 2-core machine, against about 3k/s with the SingleThreadedExecutor).
+"""
+from __future__ import annotations
+
+import argparse
+import importlib
+import os
+import signal
+import sys
+import time
+from pathlib import Path
+from typing import Dict, Iterable, List, Mapping, Optional, Sequence, Union
+
+import rclpy
+from rclpy.event_handler import SubscriptionEventCallbacks
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rosbags.interfaces import (Nodetype, Qos, QosDurability, QosHistory, QosLiveliness,
+                                QosReliability, QosTime)
+from rosbags.rosbag2 import StoragePlugin, Writer
+from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+
+NODE_NAME = 'fleet_recorder'
+
+#: Topics of the whole fleet, with their types.
+FLEET_TOPIC_TYPES: Dict[str, str] = {
+    '/clock': 'rosgraph_msgs/msg/Clock',
+    '/obstacles': 'fleet_msgs/msg/ObstacleTrackArray',
+    '/fleet/status': 'fleet_msgs/msg/FleetStatus',
+    '/fleet/path': 'nav_msgs/msg/Path',
+    '/fleet/markers': 'visualization_msgs/msg/MarkerArray',
+    '/diagnostics': 'diagnostic_msgs/msg/DiagnosticArray',
+}
+#: Topics of each vehicle ``/<name>/<suffix>``, with their types.
+VEHICLE_TOPIC_TYPES: Dict[str, str] = {
+    'odom': 'nav_msgs/msg/Odometry',
+    'water_velocity': 'geometry_msgs/msg/TwistStamped',
+    'wrench_cmd': 'geometry_msgs/msg/WrenchStamped',
+    'hand_accel_cmd': 'geometry_msgs/msg/AccelStamped',
+    'hand_state': 'fleet_msgs/msg/HandState',
+}
+#: Latched topics (publishers use transient-local durability, depth 1).
+LATCHED_TOPICS = frozenset({'/obstacles', '/fleet/path'})
+STATE_DEPTH = 100
+#: Topics ``--all`` leaves out unless asked for by name.
+IGNORED_BY_ALL = frozenset({'/rosout', '/parameter_events'})
+
+
+# ---------------------------------------------------------------------------------------
+# Topic lists
+# ---------------------------------------------------------------------------------------
+
+def normalize_topic(name: str) -> str:
+    name = name.strip()
+    return name if name.startswith('/') else '/' + name
+
+
+def known_topic_type(topic: str) -> Optional[str]:
+    """The type of one of the fleet's own topics, or None if the name is not one of them."""
+    topic = normalize_topic(topic)
+    if topic in FLEET_TOPIC_TYPES:
+        return FLEET_TOPIC_TYPES[topic]
+    parts = topic.strip('/').split('/')
+    if len(parts) == 2 and parts[1] in VEHICLE_TOPIC_TYPES:
+        return VEHICLE_TOPIC_TYPES[parts[1]]
+    return None
+
+
+def vehicle_topics(vehicles: Iterable[str], fleet: bool = True) -> Dict[str, str]:
+    """Every topic of a mission with these vehicles (``--all-vehicle-topics``): name -> type."""
+    topics: Dict[str, str] = dict(FLEET_TOPIC_TYPES) if fleet else {}
+    for vehicle in vehicles:
+        vehicle = vehicle.strip('/')
+        for suffix, msgtype in VEHICLE_TOPIC_TYPES.items():
+            topics[f'/{vehicle}/{suffix}'] = msgtype
+    return topics
+
+
+def parse_topic_args(items: Iterable[str]) -> Dict[str, Optional[str]]:
+    """``/a`` or ``/a:pkg/msg/Type`` -> {topic: type or None}; None = known table or discovery."""
+    topics: Dict[str, Optional[str]] = {}
+    for item in items:
+        name, _, msgtype = item.partition(':')
+        name = normalize_topic(name)
+        topics[name] = normalize_msgtype(msgtype) if msgtype else known_topic_type(name)
+    return topics
+
+
+def normalize_msgtype(msgtype: str) -> str:
+    """``pkg/Type`` -> ``pkg/msg/Type``."""
+    parts = msgtype.strip().split('/')
+    if len(parts) == 2:
+        return f'{parts[0]}/msg/{parts[1]}'
+    return '/'.join(parts)
+
+
+def qos_for_topic(topic: str) -> QoSProfile:
+    """The subscription QoS matching the fleet's publishers of ``topic``."""
+    if normalize_topic(topic) in LATCHED_TOPICS:
+        return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
+                          reliability=ReliabilityPolicy.RELIABLE,
+                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=STATE_DEPTH,
+                      reliability=ReliabilityPolicy.RELIABLE,
+                      durability=DurabilityPolicy.VOLATILE)
+
+
+def adapted_qos(offered: Sequence[QoSProfile], depth: int = STATE_DEPTH) -> QoSProfile:
+    """A subscription QoS compatible with every offered publisher profile (like ros2 bag)."""
+    reliable = bool(offered) and all(p.reliability == ReliabilityPolicy.RELIABLE for p in offered)
+    latched = bool(offered) and all(p.durability == DurabilityPolicy.TRANSIENT_LOCAL for p in offered)
+    return QoSProfile(
+        history=HistoryPolicy.KEEP_LAST, depth=depth,
+        reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
+        durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
+
+
+# ---------------------------------------------------------------------------------------
+# Types: typestore with fleet_msgs, Python message classes
+# ---------------------------------------------------------------------------------------
+
+def _share_dirs(package: str) -> List[Path]:
+    """``share/<package>`` under every ament prefix, then the repository source tree."""
+    dirs = []
+    for prefix in os.environ.get('AMENT_PREFIX_PATH', '').split(os.pathsep):
+        if prefix and (Path(prefix) / 'share' / package).is_dir():
+            dirs.append(Path(prefix) / 'share' / package)
+    src = Path(__file__).resolve().parents[2] / package  # src/<package> next to fleet_mission
+    if src.is_dir():
+        dirs.append(src)
+    return dirs
+
+
+def find_msg_file(msgtype: str) -> Optional[Path]:
+    package, kind, name = msgtype.split('/')
+    for share in _share_dirs(package):
+        candidate = share / kind / f'{name}.msg'
+        if candidate.is_file():
+            return candidate
+    return None
+
+
+def _referenced_types(fielddef) -> Iterable[str]:
+    """Names of the message types a rosbags field definition refers to."""
+    nodetype, detail = fielddef
+    if nodetype == Nodetype.NAME:
+        yield detail
+    elif nodetype in (Nodetype.ARRAY, Nodetype.SEQUENCE):
+        yield from _referenced_types(detail[0])
+
+
+def ensure_type(typestore, msgtype: str) -> bool:
+    """Register ``msgtype`` (and what it uses) from installed ``.msg`` files if missing."""
+    pending, seen = [msgtype], set()
+    while pending:
+        name = pending.pop()
+        if name in seen:
+            continue
+        seen.add(name)
+        if name in typestore.fielddefs:
+            continue
+        path = find_msg_file(name)
+        if path is None:
+            return False
+        typs = get_types_from_msg(path.read_text(), name)
+        typestore.register(typs)
+        for _consts, fields in typs.values():
+            for _field, fielddef in fields:
+                pending.extend(_referenced_types(fielddef))
+    return True
+
+
+def register_package_msgs(typestore, package: str) -> List[str]:
+    """Register every ``.msg`` of an installed package; returns the type names."""
+    for share in _share_dirs(package):
+        files = sorted((share / 'msg').glob('*.msg'))
+        if files:
+            typs = {}
+            for path in files:
+                typs.update(get_types_from_msg(path.read_text(), f'{package}/msg/{path.stem}'))
+            typestore.register(typs)
+            return sorted(typs)
+    return []
+
+
+def build_typestore(packages: Sequence[str] = ('fleet_msgs',)):
+    """ROS 2 Jazzy standard types + the custom message packages (fleet_msgs)."""
+    typestore = get_typestore(Stores.ROS2_JAZZY)
+    for package in packages:
+        if not register_package_msgs(typestore, package):
+            raise FileNotFoundError(f'no .msg files of {package} found (is the workspace built '
+                                    'and install/setup.bash sourced?)')
+    return typestore
+
+
+def message_class(msgtype: str):
+    """The rclpy Python class of ``pkg/msg/Type``."""
+    package, kind, name = msgtype.split('/')
+    return getattr(importlib.import_module(f'{package}.{kind}'), name)
+
+
+def to_bag_qos(profile: QoSProfile) -> Qos:
+    """rclpy QoSProfile -> rosbags Qos (for offered_qos_profiles)."""
+    def duration(value) -> QosTime:
+        ns = int(getattr(value, 'nanoseconds', 0))
+        return QosTime(ns // 1_000_000_000, ns % 1_000_000_000)
+
+    def enum(target, value):
+        name = getattr(value, 'name', None)
+        if name is None:  # a plain int
+            return target(int(value)) if int(value) in {e.value for e in target} else target.UNKNOWN
+        return target[name] if name in target.__members__ else target.UNKNOWN
+
+    return Qos(history=enum(QosHistory, profile.history), depth=int(profile.depth),
+               reliability=enum(QosReliability, profile.reliability),
+               durability=enum(QosDurability, profile.durability),
+               deadline=duration(profile.deadline), lifespan=duration(profile.lifespan),
+               liveliness=enum(QosLiveliness, profile.liveliness),
+               liveliness_lease_duration=duration(profile.liveliness_lease_duration),
+               avoid_ros_namespace_conventions=bool(profile.avoid_ros_namespace_conventions))
+
+
+# ---------------------------------------------------------------------------------------
+# The node
+# ---------------------------------------------------------------------------------------
+
+class _Topic:
+    __slots__ = ('name', 'msgtype', 'cls', 'qos', 'subscription', 'connection', 'count', 'warned',
+                 'incompatible', 'errors')
+
+    def __init__(self, name: str, msgtype: str, cls, qos: QoSProfile):
+        self.name, self.msgtype, self.cls, self.qos = name, msgtype, cls, qos
+        self.subscription = None
+        self.connection = None
+        self.count = 0
+        self.warned = False
+        self.incompatible = False  # a publisher offers a QoS our subscription cannot match
+        self.errors = 0
+
+
+class BagRecorder(Node):
+    """Subscribe raw to topics and write every message into a rosbag2/MCAP bag.
+
+    ``topics``: topic names (types from the fleet table or graph discovery), or a
+    mapping name -> type (None = table or discovery). ``record_all`` also records every
+    topic that appears in the graph. The graph is re-checked every
+    ``discovery_period_s`` for topics whose publishers appear later.
+    """
+
+    def __init__(self, output_dir: Union[str, Path],
+                 topics: Union[Sequence[str], Mapping[str, Optional[str]]] = (), *,
+                 record_all: bool = False, discover: bool = True,
+                 discovery_period_s: float = 0.5, flush_period_s: float = 1.0,
+                 typestore=None, custom_data: Optional[Mapping[str, str]] = None,
+                 node_name: str = NODE_NAME, **node_kwargs):
+        super().__init__(node_name, **node_kwargs)
+        self.output_dir = Path(output_dir)
+        if isinstance(topics, Mapping):
+            wanted = {normalize_topic(k): (normalize_msgtype(v) if v else known_topic_type(k))
+                      for k, v in topics.items()}
+        else:
+            wanted = parse_topic_args(topics)
+        self._wanted: Dict[str, Optional[str]] = wanted
+        self._record_all = record_all
+        self._discover = discover or record_all
+        self._typestore = typestore if typestore is not None else build_typestore()
+        self._topics: Dict[str, _Topic] = {}
+        self._failed: Dict[str, str] = {}  # topic -> reason it cannot be recorded
+        self._closed = False
+        self._since_flush = 0
+
+        self._writer = Writer(self.output_dir, version=9, storage_plugin=StoragePlugin.MCAP)
+        for key, value in (custom_data or {}).items():
+            self._writer.set_custom_data(str(key), str(value))
+        self._writer.set_custom_data('recorder', 'fleet_mission.recorder')
+        self._writer.open()
+
+        for name, msgtype in wanted.items():
+            if msgtype:
+                self._subscribe(name, msgtype, qos_for_topic(name))
+        # The timer also re-subscribes topics whose publishers offer an incompatible QoS.
+        self._discovery_timer = self.create_timer(discovery_period_s, self.discover_topics)
+        self.discover_topics()
+        self._flush_timer = self.create_timer(flush_period_s, self.flush)
+        missing = [n for n in wanted if n not in self._topics and n not in self._failed]
+        self.get_logger().info(
+            f'recording {len(self._topics)} topics into {self.output_dir}'
+            + (f'; waiting for {len(missing)} to appear: {" ".join(missing)}' if missing else ''))
+
+    # -- subscriptions ------------------------------------------------------------------
+
+    @property
+    def topics(self) -> Dict[str, str]:
+        """Subscribed topics: name -> type."""
+        return {name: t.msgtype for name, t in self._topics.items()}
+
+    @property
+    def message_counts(self) -> Dict[str, int]:
+        return {name: t.count for name, t in self._topics.items()}
+
+    def _subscribe(self, name: str, msgtype: str, qos: QoSProfile) -> bool:
+        try:
+            cls = message_class(msgtype)
+        except (ImportError, AttributeError, ValueError) as err:
+            self._fail(name, f'no Python message class for {msgtype}: {err}')
+            return False
+        try:
+            if not ensure_type(self._typestore, msgtype):
+                self._fail(name, f'no message definition (.msg) found for {msgtype}')
+                return False
+            self._typestore.generate_msgdef(msgtype, ros_version=2)
+        except Exception as err:  # malformed definition
+            self._fail(name, f'cannot load the definition of {msgtype}: {err}')
+            return False
+        topic = _Topic(name, msgtype, cls, qos)
+        self._create_subscription(topic)
+        self._topics[name] = topic
+        self.get_logger().debug(f'subscribed to {name} [{msgtype}]')
+        return True
+
+    def _create_subscription(self, topic: _Topic) -> None:
+        def on_incompatible(_status, _t=topic):
+            _t.incompatible = True  # handled by the discovery timer (re-subscribe)
+
+        topic.subscription = self.create_subscription(
+            topic.cls, topic.name, lambda data, _t=topic: self._on_message(_t, data), topic.qos,
+            raw=True, event_callbacks=SubscriptionEventCallbacks(incompatible_qos=on_incompatible))
+
+    def _adapt_subscription(self, topic: _Topic) -> None:
+        """Re-subscribe with a QoS every current publisher is compatible with."""
+        topic.incompatible = False
+        offered = [info.qos_profile for info in self.get_publishers_info_by_topic(topic.name)]
+        qos = adapted_qos(offered, depth=topic.qos.depth)
+        if (qos.reliability, qos.durability) == (topic.qos.reliability, topic.qos.durability):
+            return
+        self.get_logger().warning(
+            f'{topic.name}: publishers offer an incompatible QoS; re-subscribing '
+            f'{qos.reliability.name.lower()}/{qos.durability.name.lower()}')
+        self.destroy_subscription(topic.subscription)
+        topic.qos = qos
+        self._create_subscription(topic)
+
+    def _fail(self, name: str, reason: str) -> None:
+        if self._failed.get(name) != reason:
+            self.get_logger().error(f'cannot record {name}: {reason}')
+        self._failed[name] = reason
+
+    def discover_topics(self) -> None:
+        """Subscribe to wanted (or, with record_all, any) topics now present in the graph."""
+        if self._closed:
+            return
+        try:
+            for topic in list(self._topics.values()):
+                if topic.incompatible:
+                    self._adapt_subscription(topic)
+            if not self._discover:
+                return
+            graph = self.get_topic_names_and_types()
+        except Exception as err:  # context shutting down
+            self.get_logger().debug(f'graph look-up failed: {err}')
+            return
+        for name, types in graph:
+            wanted = name in self._wanted
+            if not wanted and not (self._record_all and name not in IGNORED_BY_ALL):
+                continue
+            if name in self._failed or not types:
+                continue
+            if name in self._topics:
+                topic = self._topics[name]
+                if topic.msgtype not in types and not topic.warned:
+                    topic.warned = True
+                    self.get_logger().warning(
+                        f'{name}: recording it as {topic.msgtype} but the graph has {types}')
+                continue
+            if len(types) > 1:
+                self.get_logger().warning(f'{name} has several types {types}; recording {types[0]}')
+            msgtype = types[0]
+            if name in LATCHED_TOPICS:
+                qos = qos_for_topic(name)
+            else:
+                offered = [info.qos_profile for info in self.get_publishers_info_by_topic(name)]
+                qos = adapted_qos(offered)
+            self._subscribe(name, msgtype, qos)
+
+    # -- writing ------------------------------------------------------------------------
+
+    def _offered_qos(self, topic: _Topic) -> List[Qos]:
+        try:
+            offered = [to_bag_qos(info.qos_profile)
+                       for info in self.get_publishers_info_by_topic(topic.name)]
+        except Exception:
+            offered = []
+        return offered or [to_bag_qos(topic.qos)]
+
+    def _add_connection(self, topic: _Topic) -> None:
+        topic.connection = self._writer.add_connection(
+            topic.name, topic.msgtype, typestore=self._typestore,
+            offered_qos_profiles=self._offered_qos(topic))
+
+    def _on_message(self, topic: _Topic, data: bytes) -> None:
+        stamp = time.time_ns()
+        if self._closed:
+            return
+        try:
+            if topic.connection is None:  # created at the first message: publishers are known
+                self._add_connection(topic)
+            self._writer.write(topic.connection, stamp, data)
+        except Exception as err:  # one bad message must not end the recording
+            topic.errors += 1
+            if topic.errors == 1:
+                self.get_logger().error(f'{topic.name}: cannot write a message: {err}')
+            return
+        topic.count += 1
+        self._since_flush += 1
+
+    def flush(self) -> None:
+        """Push the pending MCAP chunk to disk (about once a second)."""
+        if self._closed or not self._since_flush:
+            return
+        storage = getattr(self._writer, 'storage', None)
+        close_chunk = getattr(storage, 'close_chunk', None)
+        chunk = getattr(storage, 'chunk', None)
+        try:
+            if close_chunk is not None and chunk is not None and chunk.bio.tell():
+                close_chunk()
+            storage.bio.flush()
+        except Exception as err:  # never lose the recording over a flush
+            self.get_logger().warning(f'flush failed: {err}')
+        self._since_flush = 0
+
+    def close(self) -> None:
+        """Finish the bag: index, summary and metadata.yaml. Idempotent."""
+        if self._closed:
+            return
+        self._closed = True
+        for topic in self._topics.values():
+            if topic.connection is None:  # subscribed but silent: still listed in the bag
+                try:
+                    self._add_connection(topic)
+                except Exception as err:
+                    self.get_logger().warning(f'{topic.name}: {err}')
+        self._writer.close()
+        total = sum(t.count for t in self._topics.values())
+        self.get_logger().info(f'bag closed: {total} messages on {len(self._topics)} topics '
+                               f'in {self.output_dir}')
+
+    def destroy_node(self) -> None:
+        self.close()
+        super().destroy_node()
+
+
+# ---------------------------------------------------------------------------------------
+# Entry point
+# ---------------------------------------------------------------------------------------
+
+def _parse_args(argv: Sequence[str]) -> argparse.Namespace:
+    parser = argparse.ArgumentParser(
+        prog='python -m fleet_mission.recorder',
+        description='Record ROS 2 topics into a rosbag2 bag (MCAP) with raw subscriptions.')
+    parser.add_argument('--out', '-o', required=True, help='bag directory to create (must not exist)')
+    parser.add_argument('--topics', nargs='*', default=[], metavar='TOPIC[:TYPE]',
+                        help='topics to record; the type is optional (fleet topics are known, '
+                             'others are discovered from the graph)')
+    parser.add_argument('--all-vehicle-topics', nargs='*', default=None, metavar='VEHICLE',
+                        help='record every fleet topic and the topics of these vehicles')
+    parser.add_argument('--all', action='store_true', dest='record_all',
+                        help='also record every topic that appears in the graph')
+    parser.add_argument('--no-discovery', action='store_true',
+                        help='only record topics whose type is known (no graph look-ups)')
+    parser.add_argument('--meta', nargs='*', default=[], metavar='KEY=VALUE',
+                        help="custom_data stored in the bag's metadata.yaml")
+    parser.add_argument('--executor', choices=['single', 'events'], default='events',
+                        help="rclpy executor; 'events' (rclpy.experimental.EventsExecutor) costs "
+                             'less CPU per message')
+    parser.add_argument('--flush-period', type=float, default=1.0, metavar='S')
+    parser.add_argument('--log-level', default=None, choices=['debug', 'info', 'warn', 'error'],
+                        help='default: info on a terminal, warn otherwise')
+    args = parser.parse_args(list(argv))
+    if not args.topics and args.all_vehicle_topics is None and not args.record_all:
+        parser.error('nothing to record: give --topics, --all-vehicle-topics or --all')
+    for item in args.meta:
+        if '=' not in item:
+            parser.error(f'--meta {item!r}: expected KEY=VALUE')
+    return args
+
+
+def main(argv: Optional[Sequence[str]] = None) -> int:
+    from rclpy.logging import LoggingSeverity, set_logger_level
+    from rclpy.signals import SignalHandlerOptions
+    from rclpy.utilities import remove_ros_args
+
+    full_argv = list(sys.argv if argv is None else ['recorder', *argv])
+    args = _parse_args(remove_ros_args(full_argv)[1:])
+    topics: Dict[str, Optional[str]] = {}
+    if args.all_vehicle_topics is not None:
+        topics.update(vehicle_topics(args.all_vehicle_topics))
+    topics.update(parse_topic_args(args.topics))
+    out = Path(args.out)
+    if out.exists():
+        print(f'recorder: {out} exists already; a bag directory must be new', file=sys.stderr)
+        return 2
+
+    stop = {'signal': None}
+
+    def request_stop(signum, _frame):
+        stop['signal'] = signum
+
+    # Our own handlers: a signal only ends the spin loop, it never interrupts a write.
+    rclpy.init(args=full_argv, signal_handler_options=SignalHandlerOptions.NO)
+    previous = {sig: signal.signal(sig, request_stop)
+                for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)}
+    recorder = None
+    code = 0
+    try:
+        level = args.log_level or ('info' if sys.stderr.isatty() else 'warn')
+        set_logger_level(NODE_NAME, getattr(LoggingSeverity, level.upper()))
+        recorder = BagRecorder(out, topics, record_all=args.record_all,
+                               discover=not args.no_discovery, flush_period_s=args.flush_period,
+                               custom_data=dict(item.split('=', 1) for item in args.meta))
+        if args.executor == 'events':
+            from rclpy.experimental import EventsExecutor
+            executor = EventsExecutor(context=recorder.context)
+        else:
+            executor = SingleThreadedExecutor(context=recorder.context)
+        executor.add_node(recorder)
+        while stop['signal'] is None and rclpy.ok(context=recorder.context):
+            executor.spin_once(timeout_sec=0.1)
+        if stop['signal'] is not None:
+            recorder.get_logger().info(f'{signal.Signals(stop["signal"]).name}: closing the bag')
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except Exception as err:
+        print(f'recorder: {type(err).__name__}: {err}', file=sys.stderr)
+        code = 1
+    finally:
+        if recorder is not None:
+            try:
+                recorder.destroy_node()
+            except Exception as err:
+                print(f'recorder: could not close the bag cleanly: {err}', file=sys.stderr)
+                code = 1
+        rclpy.try_shutdown()
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+    return code
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,948 @@
+"""Mission metrics and figures computed from a recorded rosbag2 bag (DESIGN.md section 6).
+
+ROS-free: reads any rosbag2 bag (MCAP or sqlite3) with ``rosbags``; message definitions
+come from the bag itself (the recorder stores them), so no workspace is needed.
+
+    load_mission(bag_dir) -> MissionData
+    compute_metrics(data, d_colav_m=None, scenario_name=None, exit_reason=None) -> dict
+    plot_trajectories(data, path_png)
+    plot_timeseries(data, path_png, d_colav_m=None)
+    write_report(bag_dir, out_dir, ...) -> dict   (metrics.json, trajectories.png, timeseries.png)
+
+Time axes: sim time in seconds from the header stamps; wall time from the bag's log
+times (receive time at the recorder). Frames: NED (x north, y east, z down).
+
+Command line: ``python -m fleet_mission.report BAG_DIR [--out DIR] [--d-colav M]``.
+"""
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import itertools
+import json
+import math
+import os
+import sys
+from pathlib import Path
+from typing import Dict, List, Optional, Sequence, Tuple
+
+import numpy as np
+
+#: Time after which the "settled" extras are taken (transients of the first 30 s excluded).
+SETTLE_S = 30.0
+#: Markers on the trajectory plot every this many sim seconds.
+MARKER_PERIOD_S = 50.0
+#: Samples of two vehicles further apart than this are not aligned (a vehicle went silent).
+ALIGN_MAX_GAP_S = 1.0
+
+ODOM_TYPE = 'nav_msgs/msg/Odometry'
+HAND_TYPE = 'fleet_msgs/msg/HandState'
+STATUS_TYPE = 'fleet_msgs/msg/FleetStatus'
+OBSTACLES_TYPE = 'fleet_msgs/msg/ObstacleTrackArray'
+PATH_TYPE = 'nav_msgs/msg/Path'
+STATUS_TOPIC = '/fleet/status'
+OBSTACLES_TOPIC = '/obstacles'
+PATH_TOPIC = '/fleet/path'
+
+
+class BagError(RuntimeError):
+    """The folder is not a readable rosbag2 bag."""
+
+
+# ---------------------------------------------------------------------------------------
+# Data
+# ---------------------------------------------------------------------------------------
+
+def _empty(*shape, dtype=float) -> np.ndarray:
+    return np.zeros((0, *shape), dtype=dtype)
+
+
+@dataclasses.dataclass
+class VehicleData:
+    """One vehicle's series; every time is sim time [s] from the header stamps."""
+
+    name: str
+    t: np.ndarray = dataclasses.field(default_factory=lambda: _empty())            # odom
+    position: np.ndarray = dataclasses.field(default_factory=lambda: _empty(3))    # body origin, NED
+    quaternion: np.ndarray = dataclasses.field(default_factory=lambda: _empty(4))  # x, y, z, w
+    velocity: np.ndarray = dataclasses.field(default_factory=lambda: _empty(3))    # body frame u, v, w
+    angular_rate: np.ndarray = dataclasses.field(default_factory=lambda: _empty(3))  # p, q, r
+    hand_t: np.ndarray = dataclasses.field(default_factory=lambda: _empty())      # hand_state
+    hand_position: np.ndarray = dataclasses.field(default_factory=lambda: _empty(3))
+    thrust_n: np.ndarray = dataclasses.field(default_factory=lambda: _empty())
+    saturated: np.ndarray = dataclasses.field(default_factory=lambda: _empty(3, dtype=bool))
+    failsafe: np.ndarray = dataclasses.field(default_factory=lambda: _empty(dtype=bool))
+
+    def euler(self) -> np.ndarray:
+        """(N, 3) roll, pitch, yaw [rad] (ZYX) of the body-to-NED orientation."""
+        return quaternion_to_euler(self.quaternion)
+
+    def trajectory(self) -> Tuple[np.ndarray, np.ndarray, str]:
+        """The hand trajectory if recorded, else the body origin: (t, positions, label)."""
+        if len(self.hand_t):
+            return self.hand_t, self.hand_position, 'hand'
+        return self.t, self.position, 'body'
+
+
+@dataclasses.dataclass
+class StatusData:
+    t: np.ndarray
+    xi: np.ndarray
+    path_error_m: np.ndarray
+    formation_error_m: np.ndarray
+    min_inter_vehicle_distance_m: np.ndarray
+    barycenter: np.ndarray
+    path_point: np.ndarray
+    colav_active: np.ndarray
+    formation_active: np.ndarray
+    path_following_active: np.ndarray
+    obstacle_avoidance_active: np.ndarray
+    avoided_obstacle_id: List[str]
+    vehicle_names: List[str]
+    stale_vehicles: List[str]
+    rejected_messages: Optional[int]
+
+    def __len__(self) -> int:
+        return len(self.t)
+
+
+@dataclasses.dataclass
+class ObstacleData:
+    """Every estimate of one obstacle track (constant-velocity model between them)."""
+
+    id: str
+    stamp: np.ndarray          # (K,) sim time of each estimate
+    position: np.ndarray       # (K, 3) a point on the axis at the stamp
+    velocity: np.ndarray       # (K, 3)
+    radius_m: np.ndarray       # (K,)
+    avoidance_radius_m: np.ndarray
+
+    def _index(self, t: np.ndarray) -> np.ndarray:
+        return np.clip(np.searchsorted(self.stamp, t, side='right') - 1, 0, len(self.stamp) - 1)
+
+    def position_at(self, t) -> np.ndarray:
+        """Axis point at sim time(s) t from the latest estimate not after t (or the first)."""
+        t = np.asarray(t, dtype=float)
+        k = self._index(t)
+        return self.position[k] + self.velocity[k] * (t - self.stamp[k])[..., None]
+
+    def radius_at(self, t) -> np.ndarray:
+        return self.radius_m[self._index(np.asarray(t, dtype=float))]
+
+    @property
+    def moving(self) -> bool:
+        return bool(np.any(np.abs(self.velocity[:, :2]) > 1e-9))
+
+
+@dataclasses.dataclass
+class MissionData:
+    bag_dir: Path
+    vehicles: List[str]
+    vehicle: Dict[str, VehicleData]
+    status: Optional[StatusData]
+    obstacles: Dict[str, ObstacleData]
+    path: Optional[np.ndarray]                   # (P, 3) desired path from /fleet/path
+    message_counts: Dict[str, int]
+    topic_types: Dict[str, str]
+    log_span_ns: Optional[Tuple[int, int]]       # first, last log time of any message
+    state_log_span_ns: Optional[Tuple[int, int]]  # of the stamped state messages
+    sim_span_s: Optional[Tuple[float, float]]    # first, last header stamp of state messages
+    custom_data: Dict[str, str]
+    storage: Optional[str]
+    notes: List[str] = dataclasses.field(default_factory=list)
+
+
+def quaternion_to_euler(q: np.ndarray) -> np.ndarray:
+    """ROS order (x, y, z, w) -> roll, pitch, yaw [rad], ZYX convention."""
+    q = np.asarray(q, dtype=float).reshape(-1, 4)
+    if not len(q):
+        return _empty(3)
+    q = q / np.linalg.norm(q, axis=1, keepdims=True)
+    x, y, z, w = q.T
+    roll = np.arctan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
+    pitch = np.arcsin(np.clip(2 * (w * y - z * x), -1.0, 1.0))
+    yaw = np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+    return np.stack([roll, pitch, yaw], axis=1)
+
+
+# ---------------------------------------------------------------------------------------
+# Loading
+# ---------------------------------------------------------------------------------------
+
+def _default_typestore():
+    """Jazzy types (+ fleet_msgs if installed): only used for bags without definitions."""
+    from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+    typestore = get_typestore(Stores.ROS2_JAZZY)
+    candidates = [Path(p) / 'share' / 'fleet_msgs' / 'msg'
+                  for p in os.environ.get('AMENT_PREFIX_PATH', '').split(os.pathsep) if p]
+    candidates.append(Path(__file__).resolve().parents[2] / 'fleet_msgs' / 'msg')
+    for folder in candidates:
+        files = sorted(folder.glob('*.msg')) if folder.is_dir() else []
+        if files:
+            typs = {}
+            for path in files:
+                typs.update(get_types_from_msg(path.read_text(), f'fleet_msgs/msg/{path.stem}'))
+            typestore.register(typs)
+            break
+    return typestore
+
+
+def _sec(stamp) -> float:
+    return stamp.sec + stamp.nanosec * 1e-9
+
+
+def _xyz(v) -> Tuple[float, float, float]:
+    return (v.x, v.y, v.z)
+
+
+def _vehicle_of(topic: str, suffix: str) -> Optional[str]:
+    parts = topic.strip('/').split('/')
+    return parts[0] if len(parts) == 2 and parts[1] == suffix else None
+
+
+def _sorted_by_time(t: List[float], *columns):
+    order = np.argsort(np.asarray(t, dtype=float), kind='stable')
+    return [np.asarray(t, dtype=float)[order]] + [np.asarray(c)[order] for c in columns]
+
+
+def load_mission(bag_dir) -> MissionData:
+    """Read a mission's bag into numpy arrays. Raises BagError if it cannot be read."""
+    from rosbags.highlevel import AnyReader
+    bag_dir = Path(bag_dir)
+    if not (bag_dir / 'metadata.yaml').is_file():
+        raise BagError(f'{bag_dir} is not a rosbag2 bag (no metadata.yaml); if the recorder '
+                       'was killed, try `ros2 bag reindex` or `mcap recover` first')
+    try:
+        reader = AnyReader([bag_dir], default_typestore=_default_typestore())
+        reader.open()
+    except Exception as err:
+        raise BagError(f'cannot open {bag_dir}: {err}') from err
+
+    notes: List[str] = []
+    odom: Dict[str, list] = {}
+    hand: Dict[str, list] = {}
+    status_msgs: list = []
+    obstacle_rows: Dict[str, list] = {}
+    path_msg = None
+    counts: Dict[str, int] = {}
+    types: Dict[str, str] = {}
+    log_lo = log_hi = None
+    state_lo = state_hi = None
+    bad = 0
+    try:
+        storage, custom = _bag_info(bag_dir)
+        wanted = {}
+        for conn in reader.connections:
+            types[conn.topic] = conn.msgtype
+            counts.setdefault(conn.topic, 0)
+            if conn.msgtype == ODOM_TYPE and _vehicle_of(conn.topic, 'odom'):
+                wanted[conn.id] = ('odom', _vehicle_of(conn.topic, 'odom'))
+            elif conn.msgtype == HAND_TYPE and _vehicle_of(conn.topic, 'hand_state'):
+                wanted[conn.id] = ('hand', _vehicle_of(conn.topic, 'hand_state'))
+            elif conn.topic == STATUS_TOPIC and conn.msgtype == STATUS_TYPE:
+                wanted[conn.id] = ('status', None)
+            elif conn.topic == OBSTACLES_TOPIC and conn.msgtype == OBSTACLES_TYPE:
+                wanted[conn.id] = ('obstacles', None)
+            elif conn.topic == PATH_TOPIC and conn.msgtype == PATH_TYPE:
+                wanted[conn.id] = ('path', None)
+        for conn, log_ns, raw in reader.messages():
+            counts[conn.topic] = counts.get(conn.topic, 0) + 1
+            log_lo = log_ns if log_lo is None else min(log_lo, log_ns)
+            log_hi = log_ns if log_hi is None else max(log_hi, log_ns)
+            kind = wanted.get(conn.id)
+            if kind is None:
+                continue
+            try:
+                msg = reader.deserialize(raw, conn.msgtype)
+            except Exception:
+                bad += 1
+                continue
+            what, vehicle = kind
+            if what in ('odom', 'hand', 'status'):
+                state_lo = log_ns if state_lo is None else min(state_lo, log_ns)
+                state_hi = log_ns if state_hi is None else max(state_hi, log_ns)
+            if what == 'odom':
+                odom.setdefault(vehicle, []).append(msg)
+            elif what == 'hand':
+                hand.setdefault(vehicle, []).append(msg)
+            elif what == 'status':
+                status_msgs.append(msg)
+            elif what == 'obstacles':
+                for track in msg.obstacles:
+                    obstacle_rows.setdefault(track.id, []).append(track)
+            elif what == 'path':
+                path_msg = msg
+    finally:
+        reader.close()
+    if bad:
+        notes.append(f'{bad} messages could not be deserialized and were skipped')
+
+    vehicle: Dict[str, VehicleData] = {}
+    for name in set(odom) | set(hand):
+        v = VehicleData(name)
+        if odom.get(name):
+            msgs = odom[name]
+            (v.t, v.position, v.quaternion, v.velocity, v.angular_rate) = _sorted_by_time(
+                [_sec(m.header.stamp) for m in msgs],
+                [_xyz(m.pose.pose.position) for m in msgs],
+                [(m.pose.pose.orientation.x, m.pose.pose.orientation.y,
+                  m.pose.pose.orientation.z, m.pose.pose.orientation.w) for m in msgs],
+                [_xyz(m.twist.twist.linear) for m in msgs],
+                [_xyz(m.twist.twist.angular) for m in msgs])
+        if hand.get(name):
+            msgs = hand[name]
+            (v.hand_t, v.hand_position, v.thrust_n, v.saturated, v.failsafe) = _sorted_by_time(
+                [_sec(m.header.stamp) for m in msgs],
+                [_xyz(m.position_ned) for m in msgs],
+                [m.thrust_n for m in msgs],
+                [[bool(b) for b in m.saturated] for m in msgs],
+                [bool(m.failsafe) for m in msgs])
+            v.saturated = v.saturated.astype(bool).reshape(-1, 3)
+            v.failsafe = v.failsafe.astype(bool)
+        vehicle[name] = v
+
+    status = _status_data(status_msgs) if status_msgs else None
+    names: List[str] = list(status.vehicle_names) if status is not None else []
+    names += sorted(n for n in vehicle if n not in names)
+    for name in names:
+        vehicle.setdefault(name, VehicleData(name))
+
+    obstacles = {}
+    for oid, tracks in obstacle_rows.items():
+        stamp, pos, vel, rad, arad = _sorted_by_time(
+            [_sec(t.header.stamp) for t in tracks], [_xyz(t.position_ned) for t in tracks],
+            [_xyz(t.velocity_ned) for t in tracks], [t.radius_m for t in tracks],
+            [t.avoidance_radius_m for t in tracks])
+        obstacles[oid] = ObstacleData(oid, stamp, pos.reshape(-1, 3), vel.reshape(-1, 3), rad, arad)
+
+    path = None
+    if path_msg is not None and len(path_msg.poses):
+        path = np.array([_xyz(p.pose.position) for p in path_msg.poses], dtype=float)
+
+    stamps = [a for v in vehicle.values() for a in (v.t, v.hand_t) if len(a)]
+    if status is not None:
+        stamps.append(status.t)
+    sim_span = None
+    if stamps:
+        sim_span = (float(min(a[0] for a in stamps)), float(max(a[-1] for a in stamps)))
+
+    return MissionData(
+        bag_dir=bag_dir, vehicles=names, vehicle=vehicle, status=status, obstacles=obstacles,
+        path=path, message_counts=counts, topic_types=types,
+        log_span_ns=None if log_lo is None else (int(log_lo), int(log_hi)),
+        state_log_span_ns=None if state_lo is None else (int(state_lo), int(state_hi)),
+        sim_span_s=sim_span, custom_data={str(k): str(v) for k, v in custom.items()},
+        storage=storage, notes=notes)
+
+
+def _bag_info(bag_dir: Path) -> Tuple[Optional[str], Dict[str, str]]:
+    """Storage identifier and custom_data of metadata.yaml."""
+    from ruamel.yaml import YAML
+    try:
+        info = YAML(typ='safe').load((bag_dir / 'metadata.yaml').read_text())
+        info = info['rosbag2_bagfile_information']
+        return str(info.get('storage_identifier')), dict(info.get('custom_data') or {})
+    except Exception:
+        return None, {}
+
+
+def _status_data(msgs) -> StatusData:
+    msgs = sorted(msgs, key=lambda m: _sec(m.header.stamp))
+    names: List[str] = []
+    for m in reversed(msgs):
+        if len(m.vehicle_names):
+            names = [str(n) for n in m.vehicle_names]
+            break
+    stale = sorted({str(n) for m in msgs for n in m.stale_vehicles})
+
+    def arr(fn, dtype=float):
+        return np.array([fn(m) for m in msgs], dtype=dtype)
+
+    return StatusData(
+        t=arr(lambda m: _sec(m.header.stamp)), xi=arr(lambda m: m.xi),
+        path_error_m=arr(lambda m: m.path_error_m),
+        formation_error_m=arr(lambda m: m.formation_error_m),
+        min_inter_vehicle_distance_m=arr(lambda m: m.min_inter_vehicle_distance_m),
+        barycenter=arr(lambda m: _xyz(m.barycenter_ned)).reshape(-1, 3),
+        path_point=arr(lambda m: _xyz(m.path_point_ned)).reshape(-1, 3),
+        colav_active=arr(lambda m: m.colav_active, bool),
+        formation_active=arr(lambda m: m.formation_active, bool),
+        path_following_active=arr(lambda m: m.path_following_active, bool),
+        obstacle_avoidance_active=arr(lambda m: m.obstacle_avoidance_active, bool),
+        avoided_obstacle_id=[str(m.avoided_obstacle_id) for m in msgs],
+        vehicle_names=names, stale_vehicles=stale,
+        rejected_messages=int(msgs[-1].rejected_messages))
+
+
+# ---------------------------------------------------------------------------------------
+# Series helpers
+# ---------------------------------------------------------------------------------------
+
+def hold_durations(t: np.ndarray) -> np.ndarray:
+    """How long each sample holds (zero-order hold until the next sample).
+
+    The last sample holds 0 s; a gap longer than 5 nominal periods (a silent publisher)
+    only counts one nominal period.
+    """
+    t = np.asarray(t, dtype=float)
+    if len(t) < 2:
+        return np.zeros(len(t))
+    dt = np.diff(t)
+    positive = dt[dt > 0]
+    nominal = float(np.median(positive)) if len(positive) else 0.0
+    dt = np.where(dt > 5 * nominal + 1e-9, nominal, dt)
+    return np.append(np.maximum(dt, 0.0), 0.0)
+
+
+def active_seconds(t: np.ndarray, flags: np.ndarray) -> float:
+    return float(np.sum(hold_durations(t)[np.asarray(flags, dtype=bool)]))
+
+
+def active_intervals(t: np.ndarray, flags: np.ndarray) -> List[List[float]]:
+    """[[t_start, t_end], ...] of the runs where ``flags`` holds (same hold rule)."""
+    t = np.asarray(t, dtype=float)
+    flags = np.asarray(flags, dtype=bool)
+    hold = hold_durations(t)
+    intervals: List[List[float]] = []
+    for k in np.flatnonzero(flags):
+        start, end = float(t[k]), float(t[k] + hold[k])
+        if intervals and start <= intervals[-1][1] + 1e-9:
+            intervals[-1][1] = max(intervals[-1][1], end)
+        else:
+            intervals.append([start, end])
+    return intervals
+
+
+def align(t_ref: np.ndarray, t: np.ndarray, values: np.ndarray,
+          max_gap_s: float = ALIGN_MAX_GAP_S) -> Tuple[np.ndarray, np.ndarray]:
+    """``values`` (sampled at ``t``) at the times ``t_ref``: (values, valid mask).
+
+    Equal stamps give the sample itself; otherwise linear interpolation between two
+    samples at most ``max_gap_s`` apart; nothing outside ``t``'s range.
+    """
+    t_ref = np.asarray(t_ref, dtype=float)
+    values = np.asarray(values, dtype=float).reshape(len(t), -1)
+    out = np.full((len(t_ref), values.shape[1]), np.nan)
+    if not len(t) or not len(t_ref):
+        return out, np.zeros(len(t_ref), dtype=bool)
+    hi = np.clip(np.searchsorted(t, t_ref, side='left'), 0, len(t) - 1)
+    lo = np.clip(hi - 1, 0, len(t) - 1)
+    exact = np.isclose(t[hi], t_ref, rtol=0, atol=1e-6)
+    bracket = (t_ref >= t[0]) & (t_ref <= t[-1]) & ((t[hi] - t[lo]) <= max_gap_s)
+    valid = exact | bracket
+    for c in range(values.shape[1]):
+        out[:, c] = np.interp(t_ref, t, values[:, c])
+    out[~valid] = np.nan
+    return out, valid
+
+
+def pair_distances(data: MissionData, use_hand: bool = True
+                   ) -> Dict[Tuple[str, str], Tuple[np.ndarray, np.ndarray]]:
+    """Distance series of every vehicle pair: {(a, b): (t, d)} aligned on a's stamps."""
+    result = {}
+    for a, b in itertools.combinations(data.vehicles, 2):
+        va, vb = data.vehicle[a], data.vehicle[b]
+        ta, pa = (va.hand_t, va.hand_position) if use_hand else (va.t, va.position)
+        tb, pb = (vb.hand_t, vb.hand_position) if use_hand else (vb.t, vb.position)
+        if not len(ta) or not len(tb):
+            continue
+        pb_at, valid = align(ta, tb, pb)
+        if not valid.any():
+            continue
+        d = np.linalg.norm(pa[valid] - pb_at[valid], axis=1)
+        result[(a, b)] = (ta[valid], d)
+    return result
+
+
+def obstacle_clearances(data: MissionData, use_hand: bool
+                        ) -> Dict[Tuple[str, str], Tuple[np.ndarray, np.ndarray]]:
+    """{(vehicle, obstacle): (t, clearance)}: horizontal distance to the axis minus the radius."""
+    result = {}
+    for name in data.vehicles:
+        v = data.vehicle[name]
+        t, p = (v.hand_t, v.hand_position) if use_hand else (v.t, v.position)
+        if not len(t):
+            continue
+        for oid, obstacle in data.obstacles.items():
+            centre = obstacle.position_at(t)
+            horizontal = np.hypot(p[:, 0] - centre[:, 0], p[:, 1] - centre[:, 1])
+            result[(name, oid)] = (t, horizontal - obstacle.radius_at(t))
+    return result
+
+
+# ---------------------------------------------------------------------------------------
+# Metrics
+# ---------------------------------------------------------------------------------------
+
+def _num(x) -> Optional[float]:
+    if x is None:
+        return None
+    x = float(x)
+    return x if math.isfinite(x) else None
+
+
+def _max_abs(a: np.ndarray) -> Optional[float]:
+    a = np.asarray(a, dtype=float)
+    return _num(np.max(np.abs(a))) if a.size else None
+
+
+def json_safe(obj):
+    """Plain JSON types only; NaN and infinities become None."""
+    if isinstance(obj, dict):
+        return {str(k): json_safe(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [json_safe(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return json_safe(obj.tolist())
+    if isinstance(obj, (bool, np.bool_)):
+        return bool(obj)
+    if isinstance(obj, (int, np.integer)):
+        return int(obj)
+    if isinstance(obj, (float, np.floating)):
+        return _num(obj)
+    if obj is None or isinstance(obj, str):
+        return obj
+    if isinstance(obj, Path):
+        return str(obj)
+    return str(obj)
+
+
+def _per_vehicle_seconds(data: MissionData, column) -> dict:
+    per = {}
+    for name in data.vehicles:
+        v = data.vehicle[name]
+        if len(v.hand_t):
+            per[name] = active_seconds(v.hand_t, column(v))
+    return {'per_vehicle': per, 'total': sum(per.values()) if per else None,
+            'max': max(per.values()) if per else None}
+
+
+def _min_over(series: dict):
+    """(min value, key, time) over {key: (t, values)}."""
+    best = (None, None, None)
+    for key, (t, values) in series.items():
+        if not len(values):
+            continue
+        k = int(np.argmin(values))
+        if best[0] is None or values[k] < best[0]:
+            best = (float(values[k]), key, float(t[k]))
+    return best
+
+
+def compute_metrics(data: MissionData, d_colav_m: Optional[float] = None,
+                    scenario_name: Optional[str] = None,
+                    exit_reason: Optional[str] = None) -> dict:
+    """DESIGN.md section 6 metrics; what the bag cannot tell is None."""
+    if d_colav_m is None and 'd_colav_m' in data.custom_data:
+        try:
+            d_colav_m = float(data.custom_data['d_colav_m'])
+        except ValueError:
+            pass
+    m: dict = {
+        'scenario': scenario_name or data.custom_data.get('scenario'),
+        'exit_reason': exit_reason,
+        'bag': str(data.bag_dir),
+        'storage': data.storage,
+        'vehicles': list(data.vehicles),
+        'd_colav_m': d_colav_m,
+    }
+    notes = list(data.notes)
+
+    # Time
+    sim_span = data.sim_span_s
+    m['sim_time_s'] = sim_span[1] - sim_span[0] if sim_span else None
+    m['sim_time_start_s'] = sim_span[0] if sim_span else None
+    m['sim_time_end_s'] = sim_span[1] if sim_span else None
+    m['wall_time_s'] = (data.log_span_ns[1] - data.log_span_ns[0]) * 1e-9 if data.log_span_ns else None
+    # Real-time factor over the stamped state messages (sim span / wall span of the same
+    # messages), so latched messages received before the simulation starts do not count.
+    rtf = None
+    if sim_span and data.state_log_span_ns:
+        wall = (data.state_log_span_ns[1] - data.state_log_span_ns[0]) * 1e-9
+        rtf = (sim_span[1] - sim_span[0]) / wall if wall > 0 else None
+    m['real_time_factor'] = rtf
+    t_settle = (sim_span[0] + SETTLE_S) if sim_span else None
+
+    # Status: formation, path, tasks
+    st = data.status
+    if st is not None and len(st):
+        m['formation_error_final_m'] = _num(st.formation_error_m[-1])
+        m['path_error_final_m'] = _num(st.path_error_m[-1])
+        m['formation_error_max_m'] = _num(np.max(st.formation_error_m))
+        m['path_error_max_m'] = _num(np.max(st.path_error_m))
+        late = st.t >= t_settle
+        m['formation_error_max_after_30s_m'] = (
+            _num(np.max(st.formation_error_m[late])) if late.any() else None)
+        m['path_error_max_after_30s_m'] = _num(np.max(st.path_error_m[late])) if late.any() else None
+        m['xi_final'] = _num(st.xi[-1])
+        m['min_inter_vehicle_distance_status_m'] = _num(np.min(st.min_inter_vehicle_distance_m))
+        for key, flags in (('colav', st.colav_active),
+                           ('obstacle_avoidance', st.obstacle_avoidance_active),
+                           ('formation', st.formation_active),
+                           ('path_following', st.path_following_active)):
+            m[f'{key}_active_s'] = active_seconds(st.t, flags)
+            m[f'{key}_intervals'] = active_intervals(st.t, flags)
+        m['avoided_obstacles'] = sorted({i for i in st.avoided_obstacle_id if i})
+        m['stale_vehicles'] = st.stale_vehicles
+        m['rejected_messages'] = st.rejected_messages
+    else:
+        notes.append('no /fleet/status messages: formation, path and task metrics unavailable')
+        for key in ('formation_error_final_m', 'path_error_final_m', 'formation_error_max_m',
+                    'path_error_max_m', 'formation_error_max_after_30s_m',
+                    'path_error_max_after_30s_m', 'xi_final', 'min_inter_vehicle_distance_status_m',
+                    'colav_active_s', 'obstacle_avoidance_active_s', 'formation_active_s',
+                    'path_following_active_s', 'colav_intervals', 'obstacle_avoidance_intervals',
+                    'formation_intervals', 'path_following_intervals', 'avoided_obstacles',
+                    'stale_vehicles', 'rejected_messages'):
+            m[key] = None
+
+    # Inter-vehicle distances (hand points, aligned by stamp)
+    pairs = pair_distances(data, use_hand=True)
+    value, key, t_min = _min_over(pairs)
+    m['min_inter_vehicle_distance_m'] = value
+    m['min_inter_vehicle_distance_pair'] = list(key) if key else None
+    m['min_inter_vehicle_distance_time_s'] = t_min
+    m['min_inter_vehicle_distance_per_pair_m'] = {
+        f'{a}-{b}': float(np.min(d)) for (a, b), (_, d) in pairs.items()}
+    m['min_inter_vehicle_distance_body_m'] = _min_over(pair_distances(data, use_hand=False))[0]
+    if d_colav_m is not None and pairs:
+        below = {f'{a}-{b}': active_seconds(t, d < d_colav_m) for (a, b), (t, d) in pairs.items()}
+        m['below_d_colav_s'] = below
+        m['below_d_colav_max_s'] = max(below.values())
+    else:
+        m['below_d_colav_s'] = m['below_d_colav_max_s'] = None
+    if len(data.vehicles) >= 2 and not pairs:
+        notes.append('no aligned hand positions of two vehicles: inter-vehicle distance unavailable')
+
+    # Obstacle clearance (horizontal, to the physical surface)
+    if data.obstacles:
+        body = _min_over(obstacle_clearances(data, use_hand=False))
+        hand = _min_over(obstacle_clearances(data, use_hand=True))
+        m['min_obstacle_clearance_body_m'] = body[0]
+        m['min_obstacle_clearance_hand_m'] = hand[0]
+        candidates = [c for c in (body, hand) if c[0] is not None]
+        best = min(candidates, key=lambda c: c[0]) if candidates else (None, None, None)
+        m['min_obstacle_clearance_m'] = best[0]
+        m['min_obstacle_clearance_vehicle'] = best[1][0] if best[1] else None
+        m['min_obstacle_clearance_obstacle'] = best[1][1] if best[1] else None
+        m['min_obstacle_clearance_time_s'] = best[2]
+        m['obstacles'] = {
+            oid: {'position_ned': o.position[-1].tolist(), 'velocity_ned': o.velocity[-1].tolist(),
+                  'radius_m': float(o.radius_m[-1]),
+                  'avoidance_radius_m': float(o.avoidance_radius_m[-1])}
+            for oid, o in data.obstacles.items()}
+    else:
+        for key in ('min_obstacle_clearance_m', 'min_obstacle_clearance_body_m',
+                    'min_obstacle_clearance_hand_m', 'min_obstacle_clearance_vehicle',
+                    'min_obstacle_clearance_obstacle', 'min_obstacle_clearance_time_s'):
+            m[key] = None
+        m['obstacles'] = {}
+
+    # Attitude and angular rates
+    rates = [data.vehicle[n].angular_rate for n in data.vehicles if len(data.vehicle[n].t)]
+    times = [data.vehicle[n].t for n in data.vehicles if len(data.vehicle[n].t)]
+    if rates:
+        w = np.concatenate(rates)
+        tt = np.concatenate(times)
+        m['max_angular_rates_rad_s'] = {c: _max_abs(w[:, i]) for i, c in enumerate('pqr')}
+        m['max_angular_rate_rad_s'] = _max_abs(w)
+        late = tt >= t_settle
+        m['max_angular_rates_after_30s_rad_s'] = (
+            {c: _max_abs(w[late, i]) for i, c in enumerate('pqr')} if late.any() else None)
+        m['max_angular_rate_after_30s_rad_s'] = _max_abs(w[late]) if late.any() else None
+        euler = np.concatenate([data.vehicle[n].euler() for n in data.vehicles
+                                if len(data.vehicle[n].t)])
+        m['max_roll_deg'] = _num(np.degrees(np.max(np.abs(euler[:, 0]))))
+        m['max_pitch_deg'] = _num(np.degrees(np.max(np.abs(euler[:, 1]))))
+        m['max_pitch_deg_per_vehicle'] = {
+            n: _num(np.degrees(np.max(np.abs(data.vehicle[n].euler()[:, 1]))))
+            for n in data.vehicles if len(data.vehicle[n].t)}
+    else:
+        notes.append('no odometry: attitude and angular-rate metrics unavailable')
+        for key in ('max_angular_rates_rad_s', 'max_angular_rate_rad_s',
+                    'max_angular_rates_after_30s_rad_s', 'max_angular_rate_after_30s_rad_s',
+                    'max_roll_deg', 'max_pitch_deg', 'max_pitch_deg_per_vehicle'):
+            m[key] = None
+
+    # Actuator saturation and failsafe (hand_state)
+    m['thrust_saturated_s'] = _per_vehicle_seconds(data, lambda v: v.saturated[:, 0])
+    m['pitch_moment_saturated_s'] = _per_vehicle_seconds(data, lambda v: v.saturated[:, 1])
+    m['yaw_moment_saturated_s'] = _per_vehicle_seconds(data, lambda v: v.saturated[:, 2])
+    m['moment_saturated_s'] = _per_vehicle_seconds(
+        data, lambda v: v.saturated[:, 1] | v.saturated[:, 2])
+    m['failsafe_s'] = _per_vehicle_seconds(data, lambda v: v.failsafe)
+
+    # What the bag holds
+    m['message_counts'] = dict(sorted(data.message_counts.items()))
+    expected = [STATUS_TOPIC, OBSTACLES_TOPIC, PATH_TOPIC]
+    expected += [f'/{n}/{s}' for n in data.vehicles for s in ('odom', 'hand_state')]
+    m['missing_topics'] = [t for t in expected if not data.message_counts.get(t)]
+    m['notes'] = notes
+    return json_safe(m)
+
+
+# ---------------------------------------------------------------------------------------
+# Figures
+# ---------------------------------------------------------------------------------------
+
+def _figure(width, height):
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+    fig = Figure(figsize=(width, height), layout='constrained')
+    FigureCanvasAgg(fig)
+    return fig
+
+
+def _colors(n):
+    from matplotlib import colormaps
+    cmap = colormaps['tab10']
+    return [cmap(i % 10) for i in range(max(n, 1))]
+
+
+def plot_trajectories(data: MissionData, path_png) -> Path:
+    """North-east plot (Fig. 5 style): x axis East (y_NED), y axis North (x_NED)."""
+    from matplotlib.lines import Line2D
+    from matplotlib.patches import Circle
+    path_png = Path(path_png)
+    fig = _figure(8, 8)
+    ax = fig.add_subplot(1, 1, 1)
+    colors = _colors(len(data.vehicles))
+    drawn = False
+
+    if data.path is not None:
+        ax.plot(data.path[:, 1], data.path[:, 0], 'k--', lw=1.2, label='desired path (/fleet/path)')
+        drawn = True
+    elif data.status is not None and len(data.status):
+        pp = data.status.path_point
+        ax.plot(pp[:, 1], pp[:, 0], 'k--', lw=1.2, label='desired path (path point p_p)')
+        drawn = True
+    if data.status is not None and len(data.status):
+        bc = data.status.barycenter
+        ax.plot(bc[:, 1], bc[:, 0], ':', color='0.4', lw=1.0, label='barycenter p_b')
+
+    # Markers every MARKER_PERIOD_S, with the formation polygon at that instant.
+    marker_times = []
+    if data.sim_span_s:
+        t0, t1 = data.sim_span_s
+        marker_times = list(np.arange(t0, t1 + 1e-9, MARKER_PERIOD_S))
+    kind = 'hand'
+    for color, name in zip(colors, data.vehicles):
+        t, p, kind = data.vehicle[name].trajectory()
+        if not len(t):
+            continue
+        ax.plot(p[:, 1], p[:, 0], '-', color=color, lw=1.5, label=f'{name} ({kind})')
+        ax.plot(p[0, 1], p[0, 0], 'o', color=color, ms=5, mfc='white')
+        drawn = True
+    for tm in marker_times:
+        points = []
+        for color, name in zip(colors, data.vehicles):
+            t, p, _ = data.vehicle[name].trajectory()
+            if not len(t) or tm < t[0] - 1e-6 or tm > t[-1] + 1e-6:
+                continue
+            at, _ = align(np.array([tm]), t, p, max_gap_s=np.inf)
+            points.append(at[0])
+            ax.plot(at[0, 1], at[0, 0], 's', color=color, ms=6, mec='k', mew=0.6)
+        if len(points) >= 2:
+            poly = np.array(points + [points[0]])
+            ax.plot(poly[:, 1], poly[:, 0], '-', color='0.55', lw=0.7)
+        if points:
+            ax.annotate(f'{tm - marker_times[0]:.0f} s', (points[0][1], points[0][0]),
+                        textcoords='offset points', xytext=(6, 6), fontsize=8, color='0.3')
+
+    for oid, obstacle in data.obstacles.items():
+        times = marker_times if (obstacle.moving and marker_times) else [obstacle.stamp[-1]]
+        for k, tm in enumerate(times):
+            centre = obstacle.position_at(tm)
+            r, ra = float(obstacle.radius_at(tm)), float(obstacle.avoidance_radius_m[obstacle._index(tm)])
+            alpha = 0.8 if len(times) == 1 else 0.25 + 0.55 * k / max(len(times) - 1, 1)
+            ax.add_patch(Circle((centre[1], centre[0]), r, color='tab:gray', alpha=alpha, lw=0))
+            ax.add_patch(Circle((centre[1], centre[0]), ra, fill=False, ls='--', color='tab:red',
+                                lw=1.0, alpha=alpha))
+        centre = obstacle.position_at(times[-1])
+        ax.annotate(oid, (centre[1], centre[0]), ha='center', va='center', fontsize=8)
+        if obstacle.moving and len(times) > 1:
+            track = obstacle.position_at(np.array(times))
+            ax.plot(track[:, 1], track[:, 0], '-', color='tab:gray', lw=0.8)
+        drawn = True
+
+    handles, labels = ax.get_legend_handles_labels()
+    if data.obstacles:
+        handles += [Line2D([], [], marker='o', ls='', color='tab:gray', ms=10),
+                    Line2D([], [], ls='--', color='tab:red')]
+        labels += ['obstacle (physical radius)', 'obstacle avoidance radius r_o']
+    if marker_times:
+        handles.append(Line2D([], [], marker='s', ls='', color='w', mec='k'))
+        labels.append(f'vehicle positions every {MARKER_PERIOD_S:.0f} s')
+    if handles:
+        ax.legend(handles, labels, loc='best', fontsize=8)
+    if not drawn:
+        ax.text(0.5, 0.5, 'no trajectory data in the bag', ha='center', va='center',
+                transform=ax.transAxes)
+    ax.set_xlabel('East  (y_NED) [m]')
+    ax.set_ylabel('North  (x_NED) [m]')
+    ax.set_aspect('equal', adjustable='datalim')
+    ax.grid(True, alpha=0.3)
+    title = data.custom_data.get('scenario')
+    ax.set_title(f'Trajectories in the north-east plane{" - " + title if title else ""}')
+    path_png.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path_png, dpi=110)
+    return path_png
+
+
+def _shade(ax, colav, avoidance):
+    for t0, t1 in colav:
+        ax.axvspan(t0, t1, color='tab:red', alpha=0.13, lw=0)
+    for t0, t1 in avoidance:
+        ax.axvspan(t0, t1, color='tab:green', alpha=0.13, lw=0)
+
+
+def plot_timeseries(data: MissionData, path_png, d_colav_m: Optional[float] = None) -> Path:
+    """Four panels over sim time (Fig. 4 style): angular rates, formation error,
+    inter-vehicle distances with d_COLAV, path error; COLAV (red) and obstacle
+    avoidance (green) intervals shaded."""
+    from matplotlib.patches import Patch
+    path_png = Path(path_png)
+    fig = _figure(10, 11)
+    axes = fig.subplots(4, 1, sharex=True)
+    colors = _colors(len(data.vehicles))
+    st = data.status if data.status is not None and len(data.status) else None
+    colav = active_intervals(st.t, st.colav_active) if st else []
+    avoidance = active_intervals(st.t, st.obstacle_avoidance_active) if st else []
+    for ax in axes:
+        _shade(ax, colav, avoidance)
+        ax.grid(True, alpha=0.3)
+
+    def no_data(ax):
+        ax.text(0.5, 0.65, 'no data', ha='center', va='center', transform=ax.transAxes, color='0.4')
+
+    ax = axes[0]
+    any_rates = False
+    for color, name in zip(colors, data.vehicles):
+        v = data.vehicle[name]
+        if not len(v.t):
+            continue
+        any_rates = True
+        for i, (comp, style) in enumerate(zip('pqr', ('-', '--', ':'))):
+            ax.plot(v.t, v.angular_rate[:, i], style, color=color, lw=1.0, label=f'{name} {comp}')
+    ax.set_ylabel('angular rate [rad/s]')
+    ax.set_title('(a) angular rates p (solid), q (dashed), r (dotted)', fontsize=10, loc='left')
+    ax.legend(fontsize=7, ncol=max(1, len(data.vehicles)), loc='upper right') if any_rates else no_data(ax)
+
+    ax = axes[1]
+    if st:
+        ax.plot(st.t, st.formation_error_m, color='tab:blue', label='||sigma_2 - sigma_d2||')
+        ax.legend(fontsize=8, loc='upper right')
+    else:
+        no_data(ax)
+    ax.set_ylabel('formation error [m]')
+    ax.set_title('(b) formation error', fontsize=10, loc='left')
+
+    ax = axes[2]
+    pairs = pair_distances(data, use_hand=True)
+    for (a, b), (t, d) in pairs.items():
+        ax.plot(t, d, lw=1.2, label=f'{a} - {b}')
+    if d_colav_m is not None:
+        ax.axhline(d_colav_m, color='tab:red', ls='--', lw=1.0, label=f'd_COLAV = {d_colav_m:g} m')
+    if pairs or d_colav_m is not None:
+        ax.legend(fontsize=8, loc='upper right')
+    if not pairs:
+        no_data(ax)
+    ax.set_ylabel('distance [m]')
+    ax.set_title('(c) inter-vehicle distances (hand points)', fontsize=10, loc='left')
+
+    ax = axes[3]
+    if st:
+        ax.plot(st.t, st.path_error_m, color='tab:purple', label='||p_b^p||')
+        ax.legend(fontsize=8, loc='upper right')
+    else:
+        no_data(ax)
+    ax.set_ylabel('path error [m]')
+    ax.set_title('(d) path-following error', fontsize=10, loc='left')
+    ax.set_xlabel('sim time [s]')
+
+    fig.legend([Patch(color='tab:red', alpha=0.3), Patch(color='tab:green', alpha=0.3)],
+               ['COLAV active', 'obstacle avoidance active'], loc='outside upper center', ncol=2,
+               fontsize=9)
+    path_png.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path_png, dpi=110)
+    return path_png
+
+
+# ---------------------------------------------------------------------------------------
+# Report
+# ---------------------------------------------------------------------------------------
+
+def write_report(bag_dir, out_dir, d_colav_m: Optional[float] = None,
+                 scenario_name: Optional[str] = None, exit_reason: Optional[str] = None,
+                 extra: Optional[dict] = None) -> dict:
+    """metrics.json + trajectories.png + timeseries.png in ``out_dir``; returns the metrics.
+
+    Never fails on a short, partial or unreadable bag: what cannot be computed is None and
+    ``notes`` says why; a figure that cannot be drawn is skipped (``figures`` says which).
+    """
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    data = None
+    try:
+        data = load_mission(bag_dir)
+    except BagError as err:
+        metrics = _unreadable_metrics(bag_dir, str(err), d_colav_m, scenario_name, exit_reason)
+    else:
+        metrics = compute_metrics(data, d_colav_m=d_colav_m, scenario_name=scenario_name,
+                                  exit_reason=exit_reason)
+    figures = {}
+    if data is not None:
+        d_colav = metrics.get('d_colav_m')
+        for key, draw in (('trajectories', lambda p: plot_trajectories(data, p)),
+                          ('timeseries', lambda p: plot_timeseries(data, p, d_colav))):
+            target = out_dir / f'{key}.png'
+            try:
+                draw(target)
+                figures[key] = target.name
+            except Exception as err:  # a figure must not cost the metrics
+                figures[key] = None
+                metrics['notes'].append(f'{key}.png not drawn: {type(err).__name__}: {err}')
+    else:
+        figures = {'trajectories': None, 'timeseries': None}
+    metrics['figures'] = figures
+    if extra:
+        metrics.update(extra)
+    metrics = json_safe(metrics)
+    (out_dir / 'metrics.json').write_text(json.dumps(metrics, indent=2, allow_nan=False) + '\n')
+    return metrics
+
+
+def _unreadable_metrics(bag_dir, reason, d_colav_m, scenario_name, exit_reason) -> dict:
+    keys = ('sim_time_s', 'wall_time_s', 'real_time_factor', 'formation_error_final_m',
+            'path_error_final_m', 'min_inter_vehicle_distance_m', 'min_obstacle_clearance_m',
+            'min_obstacle_clearance_body_m', 'min_obstacle_clearance_hand_m',
+            'max_angular_rate_rad_s', 'max_angular_rates_rad_s', 'max_pitch_deg', 'max_roll_deg',
+            'colav_active_s', 'obstacle_avoidance_active_s', 'colav_intervals',
+            'obstacle_avoidance_intervals', 'thrust_saturated_s', 'moment_saturated_s',
+            'failsafe_s')
+    metrics = {'scenario': scenario_name, 'exit_reason': exit_reason, 'bag': str(bag_dir),
+               'vehicles': [], 'd_colav_m': d_colav_m}
+    metrics.update({k: None for k in keys})
+    metrics['notes'] = [reason]
+    return metrics
+
+
+def main(argv: Optional[Sequence[str]] = None) -> int:
+    parser = argparse.ArgumentParser(prog='python -m fleet_mission.report',
+                                     description='Metrics and figures from a mission bag.')
+    parser.add_argument('bag', help='rosbag2 folder')
+    parser.add_argument('--out', help='output folder (default: the folder holding the bag)')
+    parser.add_argument('--d-colav', type=float, default=None, help='d_COLAV [m] for the plot')
+    parser.add_argument('--scenario', default=None)
+    args = parser.parse_args(argv)
+    bag = Path(args.bag)
+    out = Path(args.out) if args.out else bag.resolve().parent
+    metrics = write_report(bag, out, d_colav_m=args.d_colav, scenario_name=args.scenario)
+    for note in metrics.get('notes') or []:
+        print(f'report: {note}', file=sys.stderr)
+    print(out / 'metrics.json')
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

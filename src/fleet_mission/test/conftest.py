@@ -1,0 +1,41 @@
+"""fleet_mission tests: source tree first on sys.path, isolated ROS graphs, process cleanup."""
+import sys
+from pathlib import Path
+
+import pytest
+
+PKG_ROOT = Path(__file__).resolve().parents[1]          # src/fleet_mission
+if str(PKG_ROOT) not in sys.path:
+    sys.path.insert(0, str(PKG_ROOT))
+
+from fleet_mission.processes import ProcessGroup, reserve_domain_id, ros_environment  # noqa: E402
+
+
+@pytest.fixture
+def ros_env():
+    """Environment of a ROS graph of this test alone (own domain id, localhost discovery)."""
+    with reserve_domain_id() as reservation:
+        yield ros_environment(reservation.domain_id)
+
+
+@pytest.fixture
+def procs(tmp_path, ros_env):
+    """A ProcessGroup whose processes are all stopped when the test ends."""
+    with ProcessGroup(tmp_path / 'logs', ros_env) as group:
+        yield group
+    leftovers = [p.name for p in group.processes if p.poll() is None]
+    assert not leftovers, f'processes still running after cleanup: {leftovers}'
+
+
+@pytest.fixture
+def ros_context(ros_env, monkeypatch):
+    """rclpy in the test process itself, on the test's domain, with a fresh Context."""
+    for key in ('ROS_DOMAIN_ID', 'ROS_AUTOMATIC_DISCOVERY_RANGE'):
+        monkeypatch.setenv(key, ros_env[key])
+    import rclpy
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    try:
+        yield context
+    finally:
+        rclpy.try_shutdown(context=context)

@@ -1,0 +1,450 @@
+"""Metrics and figures from a synthetic bag whose every value is known in closed form.
+
+The mission (sim time 0..120 s, one sample every 0.2 s, wall clock 4x slower):
+* auv0 body (t, -20 + 0.25 t, 3), auv1 (t, 0, 0), auv2 (t, 20, 0) [NED]; every hand
+  point is the body origin + (1, 0.5, 0). auv0-auv1 distance sqrt((0.25 t - 20)^2 + 9):
+  minimum 3 m at t = 80 s.
+* Obstacle "ship": estimate at t=0: axis (40, 30), velocity (0.5, 0) m/s, radius 3 m,
+  avoidance radius 13 m; estimate at t=60: stopped at (70, 30). Closest: auv2, lateral
+  10 m (body) / 9.5 m (hand) -> clearance 7.0 m at t=70 (body), 6.5 m at t=69 (hand).
+* Rates: auv0 p = 0.05; auv1 q = 0.4 at t=10 only (before 30 s), else 0.02;
+  auv2 r = -0.3 at t=50. Pitch 12 deg (auv1, 20 <= t < 30), roll 5 deg (auv2, t = 40).
+* Status: COLAV for 70 <= t < 90, obstacle avoidance for 50 <= t < 60 and 100 <= t < 110;
+  formation error 5 exp(-t/20); path error 2 m, 0.25 m from t = 100.
+* hand_state: auv0 thrust saturated 0 <= t < 10; auv1 pitch saturated 20 <= t < 25;
+  auv2 yaw saturated 30 <= t < 32 and pitch 31 <= t < 33; auv1 failsafe 100 <= t < 101.
+"""
+import json
+import math
+
+import numpy as np
+import pytest
+from rosbags.interfaces import Nodetype
+from rosbags.rosbag2 import StoragePlugin, Writer
+
+from fleet_mission import report
+from fleet_mission.report import compute_metrics, load_mission, write_report
+
+DT = 0.2
+N = 601                       # k = 0..600 -> t = 0..120 s
+RTF = 4.0
+WALL0 = 1_700_000_000_000_000_000
+STATE_WALL0 = WALL0 + 1_000_000_000   # latched messages arrive 1 s before the state
+VEHICLES = ['auv0', 'auv1', 'auv2']
+HAND_OFFSET = np.array([1.0, 0.5, 0.0])
+
+_NUMPY = {'float64': np.float64, 'float32': np.float32, 'bool': np.bool_, 'int8': np.int8,
+          'uint8': np.uint8, 'int16': np.int16, 'uint16': np.uint16, 'int32': np.int32,
+          'uint32': np.uint32, 'int64': np.int64, 'uint64': np.uint64, 'byte': np.uint8,
+          'char': np.uint8, 'octet': np.uint8}
+
+
+@pytest.fixture(scope='module')
+def typestore():
+    from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+    from fleet_mission.recorder import find_msg_file
+    store = get_typestore(Stores.ROS2_JAZZY)
+    for name in ('HandState', 'FleetStatus', 'ObstacleTrack', 'ObstacleTrackArray'):
+        msgtype = f'fleet_msgs/msg/{name}'
+        store.register(get_types_from_msg(find_msg_file(msgtype).read_text(), msgtype))
+    return store
+
+
+def _default(store, fielddef):
+    nodetype, detail = fielddef
+    if nodetype == Nodetype.BASE:
+        base = detail[0]
+        return '' if base == 'string' else False if base == 'bool' else (
+            0.0 if base.startswith('float') else 0)
+    if nodetype == Nodetype.NAME:
+        return make(store, detail)
+    inner, size = detail
+    numeric = inner[0] == Nodetype.BASE and inner[1][0] in _NUMPY
+    if nodetype == Nodetype.ARRAY:
+        return np.zeros(size, dtype=_NUMPY[inner[1][0]]) if numeric else [
+            _default(store, inner) for _ in range(size)]
+    return np.zeros(0, dtype=_NUMPY[inner[1][0]]) if numeric else []
+
+
+def make(store, msgtype, **values):
+    """A message of the typestore with defaults for every field not given."""
+    _, fields = store.fielddefs[msgtype]
+    args = {name: values[name] if name in values else _default(store, fdef) for name, fdef in fields}
+    return store.types[msgtype](**args)
+
+
+def _header(store, t):
+    sec = int(math.floor(t + 1e-9))
+    stamp = make(store, 'builtin_interfaces/msg/Time', sec=sec, nanosec=int(round((t - sec) * 1e9)))
+    return make(store, 'std_msgs/msg/Header', stamp=stamp, frame_id='world_ned')
+
+
+def _point(store, p, typ='geometry_msgs/msg/Point'):
+    return make(store, typ, x=float(p[0]), y=float(p[1]), z=float(p[2]))
+
+
+def body_position(name, t):
+    return {'auv0': np.array([t, -20 + 0.25 * t, 3.0]), 'auv1': np.array([t, 0.0, 0.0]),
+            'auv2': np.array([t, 20.0, 0.0])}[name]
+
+
+def _quat_pitch_roll(pitch_deg, roll_deg):
+    if pitch_deg:
+        a = math.radians(pitch_deg) / 2
+        return (0.0, math.sin(a), 0.0, math.cos(a))
+    if roll_deg:
+        a = math.radians(roll_deg) / 2
+        return (math.sin(a), 0.0, 0.0, math.cos(a))
+    return (0.0, 0.0, 0.0, 1.0)
+
+
+def _odom(store, name, k):
+    t = k * DT
+    rates = [0.0, 0.0, 0.0]
+    pitch = roll = 0.0
+    if name == 'auv0':
+        rates[0] = 0.05
+    if name == 'auv1':
+        rates[1] = 0.4 if k == 50 else 0.02
+        pitch = 12.0 if 100 <= k < 150 else 0.0
+    if name == 'auv2':
+        rates[2] = -0.3 if k == 250 else 0.0
+        roll = 5.0 if k == 200 else 0.0
+    qx, qy, qz, qw = _quat_pitch_roll(pitch, roll)
+    pose = make(store, 'geometry_msgs/msg/Pose', position=_point(store, body_position(name, t)),
+                orientation=make(store, 'geometry_msgs/msg/Quaternion', x=qx, y=qy, z=qz, w=qw))
+    twist = make(store, 'geometry_msgs/msg/Twist',
+                 linear=_point(store, (1.0, 0.0, 0.0), 'geometry_msgs/msg/Vector3'),
+                 angular=_point(store, rates, 'geometry_msgs/msg/Vector3'))
+    return make(store, 'nav_msgs/msg/Odometry', header=_header(store, t),
+                child_frame_id=f'{name}/base_link_frd',
+                pose=make(store, 'geometry_msgs/msg/PoseWithCovariance', pose=pose),
+                twist=make(store, 'geometry_msgs/msg/TwistWithCovariance', twist=twist))
+
+
+def _hand(store, name, k):
+    t = k * DT
+    saturated = np.array([name == 'auv0' and k < 50,
+                          (name == 'auv1' and 100 <= k < 125) or (name == 'auv2' and 155 <= k < 165),
+                          name == 'auv2' and 150 <= k < 160], dtype=bool)
+    return make(store, 'fleet_msgs/msg/HandState', header=_header(store, t),
+                position_ned=_point(store, body_position(name, t) + HAND_OFFSET),
+                thrust_n=20.0, saturated=saturated,
+                failsafe=bool(name == 'auv1' and 500 <= k < 505))
+
+
+def _status(store, k):
+    t = k * DT
+    barycenter = np.mean([body_position(n, t) for n in VEHICLES], axis=0)
+    return make(store, 'fleet_msgs/msg/FleetStatus', header=_header(store, t),
+                vehicle_names=list(VEHICLES), xi=t, barycenter_ned=_point(store, barycenter),
+                path_point_ned=_point(store, (t, 0.0, 0.0)),
+                path_error_m=2.0 if k < 500 else 0.25,
+                formation_error_m=5.0 * math.exp(-t / 20.0),
+                formation_error_per_vehicle_m=np.zeros(3),
+                min_inter_vehicle_distance_m=3.5,
+                colav_active=bool(350 <= k < 450),
+                formation_active=True, path_following_active=True,
+                obstacle_avoidance_active=bool(250 <= k < 300 or 500 <= k < 550),
+                avoided_obstacle_id='ship' if (250 <= k < 300 or 500 <= k < 550) else '',
+                stale_vehicles=['auv2'] if k == 7 else [], rejected_messages=3)
+
+
+def _obstacles(store, t, position, velocity):
+    track = make(store, 'fleet_msgs/msg/ObstacleTrack', header=_header(store, t), id='ship',
+                 position_ned=_point(store, position),
+                 velocity_ned=_point(store, velocity, 'geometry_msgs/msg/Vector3'),
+                 radius_m=3.0, avoidance_radius_m=13.0)
+    return make(store, 'fleet_msgs/msg/ObstacleTrackArray', header=_header(store, t),
+                obstacles=[track])
+
+
+def _path(store):
+    poses = [make(store, 'geometry_msgs/msg/PoseStamped', header=_header(store, 0.0),
+                  pose=make(store, 'geometry_msgs/msg/Pose',
+                            position=_point(store, (x, 0.0, 0.0)),
+                            orientation=make(store, 'geometry_msgs/msg/Quaternion', w=1.0)))
+             for x in np.linspace(0.0, 150.0, 31)]
+    return make(store, 'nav_msgs/msg/Path', header=_header(store, 0.0), poses=poses)
+
+
+def state_wall_ns(k):
+    return STATE_WALL0 + int(round(k * DT / RTF * 1e9))
+
+
+def write_synthetic_bag(store, path, vehicles=VEHICLES, steps=N, odom=True, hand=True,
+                        status=True, obstacles=True):
+    writer = Writer(path, version=9, storage_plugin=StoragePlugin.MCAP)
+    writer.set_custom_data('scenario', 'synthetic')
+    writer.open()
+
+    def conn(topic, msgtype):
+        return writer.add_connection(topic, msgtype, typestore=store)
+
+    def put(connection, log_ns, msg):
+        writer.write(connection, log_ns, store.serialize_cdr(msg, connection.msgtype))
+
+    if obstacles:
+        c_obs = conn('/obstacles', 'fleet_msgs/msg/ObstacleTrackArray')
+        c_path = conn('/fleet/path', 'nav_msgs/msg/Path')
+        put(c_obs, WALL0, _obstacles(store, 0.0, (40.0, 30.0, 0.0), (0.5, 0.0, 0.0)))
+        put(c_path, WALL0, _path(store))
+    c_odom = {v: conn(f'/{v}/odom', 'nav_msgs/msg/Odometry') for v in vehicles} if odom else {}
+    c_hand = {v: conn(f'/{v}/hand_state', 'fleet_msgs/msg/HandState') for v in vehicles} if hand else {}
+    c_status = conn('/fleet/status', 'fleet_msgs/msg/FleetStatus') if status else None
+    c_clock = conn('/clock', 'rosgraph_msgs/msg/Clock')
+    for k in range(steps):
+        wall = state_wall_ns(k)
+        for v in vehicles:
+            if odom:
+                put(c_odom[v], wall, _odom(store, v, k))
+            if hand:
+                put(c_hand[v], wall, _hand(store, v, k))
+        if status:
+            put(c_status, wall, _status(store, k))
+        put(c_clock, wall, make(store, 'rosgraph_msgs/msg/Clock', clock=_header(store, k * DT).stamp))
+        if obstacles and k == 300:  # a new estimate at t = 60 s: the ship has stopped
+            put(c_obs, wall, _obstacles(store, 60.0, (70.0, 30.0, 0.0), (0.0, 0.0, 0.0)))
+    writer.close()
+    return path
+
+
+@pytest.fixture(scope='module')
+def synthetic_bag(typestore, tmp_path_factory):
+    return write_synthetic_bag(typestore, tmp_path_factory.mktemp('synthetic') / 'bag')
+
+
+@pytest.fixture(scope='module')
+def metrics(synthetic_bag):
+    return compute_metrics(load_mission(synthetic_bag), d_colav_m=4.0, exit_reason='time limit')
+
+
+# --------------------------------------------------------------------------------------
+
+def test_loads_the_series(synthetic_bag):
+    data = load_mission(synthetic_bag)
+    assert data.vehicles == VEHICLES
+    v = data.vehicle['auv0']
+    assert len(v.t) == N and v.t[-1] == pytest.approx(120.0)
+    np.testing.assert_allclose(v.position[400], [80.0, 0.0, 3.0], atol=1e-9)
+    np.testing.assert_allclose(v.hand_position[400], [81.0, 0.5, 3.0], atol=1e-9)
+    assert v.saturated.shape == (N, 3) and v.saturated[:50, 0].all() and not v.saturated[50:, 0].any()
+    assert len(data.status) == N and data.status.vehicle_names == VEHICLES
+    assert data.storage == 'mcap'
+    assert data.custom_data['scenario'] == 'synthetic'
+    ship = data.obstacles['ship']
+    assert len(ship.stamp) == 2
+    np.testing.assert_allclose(ship.position_at(20.0), [50.0, 30.0, 0.0])   # moving
+    np.testing.assert_allclose(ship.position_at(100.0), [70.0, 30.0, 0.0])  # stopped at 60 s
+    assert data.path.shape == (31, 3)
+    assert data.message_counts['/clock'] == N
+
+
+def test_identification_and_time(metrics):
+    assert metrics['scenario'] == 'synthetic'       # from the bag's custom_data
+    assert metrics['exit_reason'] == 'time limit'
+    assert metrics['vehicles'] == VEHICLES
+    assert metrics['sim_time_s'] == pytest.approx(120.0)
+    assert metrics['wall_time_s'] == pytest.approx(1.0 + 120.0 / RTF)
+    assert metrics['real_time_factor'] == pytest.approx(RTF)
+    assert metrics['missing_topics'] == []
+
+
+def test_formation_and_path(metrics):
+    assert metrics['formation_error_final_m'] == pytest.approx(5.0 * math.exp(-6.0))
+    assert metrics['formation_error_max_m'] == pytest.approx(5.0)
+    assert metrics['formation_error_max_after_30s_m'] == pytest.approx(5.0 * math.exp(-1.5))
+    assert metrics['path_error_final_m'] == pytest.approx(0.25)
+    assert metrics['path_error_max_m'] == pytest.approx(2.0)
+    assert metrics['xi_final'] == pytest.approx(120.0)
+    assert metrics['min_inter_vehicle_distance_status_m'] == pytest.approx(3.5)
+    assert metrics['stale_vehicles'] == ['auv2'] and metrics['rejected_messages'] == 3
+
+
+def test_inter_vehicle_distance(metrics):
+    assert metrics['min_inter_vehicle_distance_m'] == pytest.approx(3.0)
+    assert metrics['min_inter_vehicle_distance_pair'] == ['auv0', 'auv1']
+    assert metrics['min_inter_vehicle_distance_time_s'] == pytest.approx(80.0)
+    assert metrics['min_inter_vehicle_distance_body_m'] == pytest.approx(3.0)
+    per_pair = metrics['min_inter_vehicle_distance_per_pair_m']
+    assert per_pair['auv1-auv2'] == pytest.approx(20.0)
+    assert per_pair['auv0-auv2'] == pytest.approx(math.sqrt(109.0))
+    # below d_COLAV = 4 m while |0.25 t - 20| < sqrt(7): samples 69.6 .. 90.4 s
+    assert metrics['d_colav_m'] == 4.0
+    assert metrics['below_d_colav_s']['auv0-auv1'] == pytest.approx(21.0)
+    assert metrics['below_d_colav_s']['auv1-auv2'] == 0.0
+    assert metrics['below_d_colav_max_s'] == pytest.approx(21.0)
+
+
+def test_obstacle_clearance_uses_the_moving_track(metrics):
+    assert metrics['min_obstacle_clearance_body_m'] == pytest.approx(7.0)
+    assert metrics['min_obstacle_clearance_hand_m'] == pytest.approx(6.5)
+    assert metrics['min_obstacle_clearance_m'] == pytest.approx(6.5)
+    assert metrics['min_obstacle_clearance_vehicle'] == 'auv2'
+    assert metrics['min_obstacle_clearance_obstacle'] == 'ship'
+    # The t=60 estimate (stopped at x=70) is used: hand x = t + 1 = 70 at t = 69 s.
+    assert metrics['min_obstacle_clearance_time_s'] == pytest.approx(69.0)
+    assert metrics['obstacles']['ship']['avoidance_radius_m'] == 13.0
+
+
+def test_angular_rates_and_attitude(metrics):
+    assert metrics['max_angular_rate_rad_s'] == pytest.approx(0.4)
+    assert metrics['max_angular_rates_rad_s'] == pytest.approx({'p': 0.05, 'q': 0.4, 'r': 0.3})
+    assert metrics['max_angular_rate_after_30s_rad_s'] == pytest.approx(0.3)
+    assert metrics['max_angular_rates_after_30s_rad_s'] == pytest.approx(
+        {'p': 0.05, 'q': 0.02, 'r': 0.3})
+    assert metrics['max_pitch_deg'] == pytest.approx(12.0)
+    assert metrics['max_roll_deg'] == pytest.approx(5.0)
+    assert metrics['max_pitch_deg_per_vehicle'] == pytest.approx({'auv0': 0.0, 'auv1': 12.0, 'auv2': 0.0})
+
+
+def test_task_activity(metrics):
+    assert metrics['colav_active_s'] == pytest.approx(20.0)
+    assert np.allclose(metrics['colav_intervals'], [[70.0, 90.0]])
+    assert metrics['obstacle_avoidance_active_s'] == pytest.approx(20.0)
+    assert np.allclose(metrics['obstacle_avoidance_intervals'], [[50.0, 60.0], [100.0, 110.0]])
+    assert metrics['formation_active_s'] == pytest.approx(120.0)
+    assert metrics['avoided_obstacles'] == ['ship']
+
+
+def test_saturation_and_failsafe(metrics):
+    thrust = metrics['thrust_saturated_s']
+    assert thrust['per_vehicle'] == pytest.approx({'auv0': 10.0, 'auv1': 0.0, 'auv2': 0.0})
+    assert thrust['total'] == pytest.approx(10.0) and thrust['max'] == pytest.approx(10.0)
+    moment = metrics['moment_saturated_s']
+    assert moment['per_vehicle'] == pytest.approx({'auv0': 0.0, 'auv1': 5.0, 'auv2': 3.0})
+    assert moment['total'] == pytest.approx(8.0) and moment['max'] == pytest.approx(5.0)
+    assert metrics['pitch_moment_saturated_s']['per_vehicle']['auv2'] == pytest.approx(2.0)
+    assert metrics['yaw_moment_saturated_s']['per_vehicle']['auv2'] == pytest.approx(2.0)
+    assert metrics['failsafe_s']['per_vehicle'] == pytest.approx({'auv0': 0.0, 'auv1': 1.0, 'auv2': 0.0})
+
+
+def test_metrics_are_strict_json(metrics):
+    text = json.dumps(metrics, allow_nan=False)
+    assert json.loads(text) == metrics
+
+
+def _assert_png(path, min_bytes=20_000):
+    data = path.read_bytes()
+    assert data[:8] == b'\x89PNG\r\n\x1a\n'
+    assert len(data) > min_bytes, f'{path} looks empty ({len(data)} bytes)'
+
+
+def test_write_report(synthetic_bag, tmp_path):
+    out = tmp_path / 'report'
+    result = write_report(synthetic_bag, out, d_colav_m=4.0, scenario_name='straight-lines',
+                          exit_reason='end_xi reached', extra={'exit_code': 0})
+    on_disk = json.loads((out / 'metrics.json').read_text())
+    assert on_disk == result
+    assert result['scenario'] == 'straight-lines' and result['exit_code'] == 0
+    assert result['figures'] == {'trajectories': 'trajectories.png', 'timeseries': 'timeseries.png'}
+    assert result['notes'] == []
+    _assert_png(out / 'trajectories.png')
+    _assert_png(out / 'timeseries.png')
+
+
+def test_command_line(synthetic_bag, tmp_path, capsys):
+    assert report.main([str(synthetic_bag), '--out', str(tmp_path), '--d-colav', '4']) == 0
+    assert json.loads((tmp_path / 'metrics.json').read_text())['below_d_colav_max_s'] == pytest.approx(21.0)
+    assert capsys.readouterr().out.strip() == str(tmp_path / 'metrics.json')
+
+
+def test_plot_pixels_are_not_blank(synthetic_bag, tmp_path):
+    from matplotlib.image import imread
+    data = load_mission(synthetic_bag)
+    for draw, name in ((lambda p: report.plot_trajectories(data, p), 'traj.png'),
+                       (lambda p: report.plot_timeseries(data, p, 4.0), 'ts.png')):
+        image = imread(draw(tmp_path / name))
+        rgb = image[..., :3].reshape(-1, 3)
+        coloured = np.mean(np.ptp(rgb, axis=1) > 0.2)  # share of clearly coloured pixels
+        assert coloured > 0.003, name
+
+
+# --------------------------------------------------------------------------------------
+# Helpers
+# --------------------------------------------------------------------------------------
+
+def test_hold_rule_and_intervals():
+    t = np.array([0.0, 1.0, 2.0, 3.0, 4.0, 20.0, 21.0])
+    flags = np.array([False, True, True, False, True, True, False])
+    assert report.active_seconds(t, flags) == pytest.approx(4.0)  # 1 + 1 + 1 + 1 (gap -> nominal)
+    assert report.active_intervals(t, flags) == [[1.0, 3.0], [4.0, 5.0], [20.0, 21.0]]
+    assert report.active_seconds(np.array([5.0]), np.array([True])) == 0.0
+
+
+def test_align_by_stamp_and_by_interpolation():
+    t = np.array([0.0, 1.0, 2.0, 10.0])
+    values = np.array([[0.0], [1.0], [2.0], [10.0]])
+    out, valid = report.align(np.array([1.0, 1.5, 5.0, 11.0, -1.0]), t, values)
+    assert valid.tolist() == [True, True, False, False, False]
+    assert out[:2, 0].tolist() == [1.0, 1.5]
+
+
+def test_quaternion_to_euler():
+    a = math.radians(30) / 2
+    euler = report.quaternion_to_euler(np.array([[0, math.sin(a), 0, math.cos(a)],
+                                                 [0, 0, math.sin(a), math.cos(a)]]))
+    np.testing.assert_allclose(np.degrees(euler), [[0, 30, 0], [0, 0, 30]], atol=1e-9)
+
+
+# --------------------------------------------------------------------------------------
+# Short, partial, empty and broken bags
+# --------------------------------------------------------------------------------------
+
+def test_empty_bag(typestore, tmp_path):
+    bag = tmp_path / 'bag'
+    writer = Writer(bag, version=9, storage_plugin=StoragePlugin.MCAP)
+    writer.open()
+    writer.add_connection('/fleet/status', 'fleet_msgs/msg/FleetStatus', typestore=typestore)
+    writer.close()
+    result = write_report(bag, tmp_path / 'out', d_colav_m=5.0)
+    for key in ('sim_time_s', 'wall_time_s', 'real_time_factor', 'formation_error_final_m',
+                'path_error_final_m', 'min_inter_vehicle_distance_m', 'min_obstacle_clearance_m',
+                'max_angular_rate_rad_s', 'max_pitch_deg', 'colav_active_s'):
+        assert result[key] is None, key
+    assert result['vehicles'] == [] and result['notes']
+    json.dumps(result, allow_nan=False)
+    assert (tmp_path / 'out' / 'metrics.json').is_file()
+    for name in ('trajectories.png', 'timeseries.png'):  # drawn with a "no data" note
+        _assert_png(tmp_path / 'out' / name, min_bytes=5_000)
+
+
+def test_bag_without_any_topic(tmp_path):
+    bag = tmp_path / 'bag'
+    writer = Writer(bag, version=9, storage_plugin=StoragePlugin.MCAP)
+    writer.open()
+    writer.close()
+    result = write_report(bag, tmp_path / 'out')
+    assert result['sim_time_s'] is None and result['figures']['timeseries'] == 'timeseries.png'
+
+
+def test_mission_cut_short(typestore, tmp_path):
+    """A few steps, no hand_state, no obstacles: what can be computed is, the rest is None."""
+    bag = write_synthetic_bag(typestore, tmp_path / 'bag', vehicles=['auv0', 'auv1'], steps=4,
+                              hand=False, obstacles=False)
+    result = write_report(bag, tmp_path / 'out', d_colav_m=4.0)
+    assert result['vehicles'] == VEHICLES  # the status names all three
+    assert result['sim_time_s'] == pytest.approx(0.6)
+    assert result['real_time_factor'] == pytest.approx(RTF)
+    assert result['formation_error_final_m'] == pytest.approx(5.0 * math.exp(-0.6 / 20))
+    assert result['min_inter_vehicle_distance_m'] is None       # no hand points
+    assert result['min_inter_vehicle_distance_body_m'] == pytest.approx(
+        math.hypot(20 - 0.25 * 0.6, 3.0))
+    assert result['min_obstacle_clearance_m'] is None
+    assert result['max_angular_rates_after_30s_rad_s'] is None
+    assert result['max_angular_rates_rad_s']['p'] == pytest.approx(0.05)
+    assert result['thrust_saturated_s'] == {'per_vehicle': {}, 'total': None, 'max': None}
+    assert '/auv2/odom' in result['missing_topics'] and '/obstacles' in result['missing_topics']
+    assert result['notes']
+    _assert_png(tmp_path / 'out' / 'trajectories.png', min_bytes=5_000)
+    _assert_png(tmp_path / 'out' / 'timeseries.png', min_bytes=5_000)
+
+
+def test_unreadable_bag_gives_a_report_with_a_note(tmp_path):
+    bag = tmp_path / 'bag'
+    bag.mkdir()
+    (bag / 'bag.mcap').write_bytes(b'\x89MCAP0\r\n truncated')
+    result = write_report(bag, tmp_path / 'out', scenario_name='x', exit_reason='node crashed')
+    assert result['sim_time_s'] is None and result['scenario'] == 'x'
+    assert 'metadata.yaml' in result['notes'][0]
+    assert json.loads((tmp_path / 'out' / 'metrics.json').read_text()) == result

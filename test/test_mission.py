@@ -1,0 +1,155 @@
+"""fleet_mission end to end through the real multi-process graph: a shortened paper mission
+with recording and report, scenario validation before anything starts, and a node killed
+mid-mission."""
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from harness import REPO
+
+pytestmark = pytest.mark.ros
+PAPER = REPO / 'config' / 'scenarios' / 'paper_spiral.yaml'
+
+
+def fleet_mission(*args, env=None, timeout=600, **kwargs):
+    from fleet_mission.processes import find_executable
+    return subprocess.run([find_executable('fleet_mission', 'fleet_mission'), *map(str, args)],
+                          capture_output=True, text=True, timeout=timeout, env=env, **kwargs)
+
+
+def scenario_copy(tmp_path, name='scenario.yaml', **changes):
+    data = yaml.safe_load(PAPER.read_text())
+    data['vehicles']['model'] = str(REPO / 'config' / 'vehicles' / 'lauv_nominal.yaml')
+    for dotted, value in changes.items():
+        node = data
+        *parents, leaf = dotted.split('.')
+        for key in parents:
+            node = node.setdefault(key, {})
+        if value is DELETE:
+            node.pop(leaf)
+        else:
+            node[leaf] = value
+    path = tmp_path / name
+    path.write_text(yaml.safe_dump(data, sort_keys=False))
+    return path
+
+
+DELETE = object()
+
+
+def read_bag(bag_dir):
+    from rosbags.rosbag2 import Reader
+    from fleet_mission.recorder import build_typestore
+    store = build_typestore()
+    counts, last = {}, {}
+    with Reader(bag_dir) as reader:
+        for connection, _, raw in reader.messages():
+            counts[connection.topic] = counts.get(connection.topic, 0) + 1
+            last[connection.topic] = (connection.msgtype, raw)
+    decoded = {t: store.deserialize_cdr(raw, msgtype) for t, (msgtype, raw) in last.items()}
+    return counts, decoded
+
+
+def test_short_paper_mission_records_and_reports(tmp_path):
+    scenario = scenario_copy(tmp_path, **{'mission.duration_s': 60.0})
+    out = tmp_path / 'run'
+    result = fleet_mission('run', scenario, '--out', out)
+    assert result.returncode == 0, result.stdout + result.stderr
+    metrics = json.loads((out / 'metrics.json').read_text())
+    for key in ('scenario', 'vehicles', 'sim_time_s', 'wall_time_s', 'real_time_factor',
+                'formation_error_final_m', 'path_error_final_m', 'min_inter_vehicle_distance_m',
+                'min_obstacle_clearance_m', 'max_angular_rate_rad_s', 'colav_active_s',
+                'obstacle_avoidance_active_s', 'max_pitch_deg', 'thrust_saturated_s', 'exit_reason'):
+        assert key in metrics, key
+    assert metrics['scenario'] == 'paper_spiral' and metrics['vehicles'] == ['auv0', 'auv1', 'auv2']
+    assert metrics['exit_reason'] == 'time limit'
+    assert metrics['sim_time_s'] == pytest.approx(60.0, abs=0.2)
+    assert metrics['real_time_factor'] > 1.0
+    # 60 s into the paper's mission: converging from 45 m (not gated on how fast: vehicle 3
+    # waits in a gap, DESIGN section 5), COLAV holding the distance, far from the obstacle.
+    assert metrics['formation_error_final_m'] < 35.0
+    assert metrics['min_inter_vehicle_distance_m'] >= 9.5
+    assert metrics['max_angular_rate_rad_s'] < 0.5
+    assert metrics['min_obstacle_clearance_m'] > 20.0
+    counts, last = read_bag(out / 'bag')
+    for v in ('auv0', 'auv1', 'auv2'):
+        assert counts[f'/{v}/odom'] >= 595, counts          # 10 Hz for 60 s
+        assert counts[f'/{v}/wrench_cmd'] >= 595
+        assert counts[f'/{v}/hand_state'] >= 595
+    assert counts['/fleet/status'] >= 595 and counts['/obstacles'] >= 1
+    status = last['/fleet/status']
+    assert list(status.vehicle_names) == ['auv0', 'auv1', 'auv2']
+    assert status.formation_error_m == pytest.approx(metrics['formation_error_final_m'], abs=1e-9)
+    assert last['/obstacles'].obstacles[0].id == 'cylinder'
+    for png in ('trajectories.png', 'timeseries.png'):
+        assert (out / png).stat().st_size > 20_000
+    assert (out / 'logs' / 'fleet_sim.log').is_file() and (out / 'mission.json').is_file()
+    # The report can be recomputed from the bag alone.
+    again = fleet_mission('report', out, '--out', tmp_path / 'again')
+    assert again.returncode == 0, again.stderr
+    recomputed = json.loads((tmp_path / 'again' / 'metrics.json').read_text())
+    assert recomputed['min_inter_vehicle_distance_m'] == metrics['min_inter_vehicle_distance_m']
+
+
+@pytest.mark.parametrize('change,field', [
+    ({'vehicles.count': 'three'}, 'vehicles.count'),
+    ({'vehicles.count': 0}, 'vehicles.count'),
+    ({'vehicles.names': ['auv0', 'auv0', 'auv2']}, 'vehicles.names'),
+    ({'vehicles.colour': 'yellow'}, 'vehicles.colour'),
+    ({'path': DELETE}, 'path'),
+    ({'path.type': 'spline'}, 'path.type'),
+    ({'path.length': -100.0}, 'path.length'),
+    ({'formation.offsets_path': [[0, 10, 5], [0, -10, 5], [0, 0, 0]]}, 'formation.offsets_path'),
+    ({'formation.offsets_path': [[0, 5, 0], [0, 5, 0], [0, -10, 0]]}, 'formation.offsets_path'),
+    ({'supervisor.gains.lambda_p2': -0.25}, 'supervisor.gains.lambda_p2'),
+    ({'supervisor.u_los_mps': 50.0}, 'supervisor.u_los_mps'),
+    ({'environment.current_ned': [0, 0.25]}, 'environment.current_ned'),
+    ({'environment.obstacles': [{'id': 'x', 'position_ned': [-5, -115, 0], 'radius_m': 5,
+                                 'avoidance_radius_m': 10}]}, 'environment.obstacles[0]'),
+    ({'simulation.time_mode': 'fast'}, 'simulation.time_mode'),
+    ({'mission.duration_s': DELETE}, 'mission.duration_s'),
+])
+def test_invalid_scenario_exits_2_naming_the_field_and_starts_nothing(tmp_path, change, field):
+    scenario = scenario_copy(tmp_path, **change)
+    out = tmp_path / 'run'
+    result = fleet_mission('run', scenario, '--out', out, timeout=60)
+    assert result.returncode == 2, result.stdout + result.stderr
+    assert f'invalid scenario: {field}' in result.stderr, result.stderr
+    assert not out.exists(), 'an invalid scenario must not start anything'
+
+
+def test_killing_a_node_mid_mission_fails_clearly_and_keeps_the_bag(tmp_path):
+    scenario = scenario_copy(tmp_path, **{'mission.duration_s': 400.0})
+    out = tmp_path / 'run'
+    from fleet_mission.processes import find_executable
+    proc = subprocess.Popen([find_executable('fleet_mission', 'fleet_mission'), 'run', str(scenario),
+                             '--out', str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + 120
+        sim_log = out / 'logs' / 'fleet_sim.log'
+        while time.monotonic() < deadline and not (sim_log.exists() and 'simulating' in sim_log.read_text()):
+            time.sleep(0.2)
+        time.sleep(3.0)   # let the mission run a few seconds
+        target = str(out / 'params' / 'nsb_supervisor.yaml')
+        killed = subprocess.run(['pkill', '-KILL', '-f', target])
+        assert killed.returncode == 0, 'supervisor process not found'
+        stdout, stderr = proc.communicate(timeout=120)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 1, stdout + stderr
+    assert 'nsb_supervisor' in stderr and 'SIGKILL' in stderr, stderr
+    mission = json.loads((out / 'mission.json').read_text())
+    assert 'nsb_supervisor' in mission['exit_reason']
+    counts, _ = read_bag(out / 'bag')
+    assert counts['/auv0/odom'] > 10
+    metrics = json.loads((out / 'metrics.json').read_text())
+    assert 0 < metrics['sim_time_s'] < 400
