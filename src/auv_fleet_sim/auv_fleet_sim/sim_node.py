@@ -80,6 +80,7 @@ class FleetSimNode(Node):
         self.late_commands = {name: 0 for name in self.names}
         self.last_command_ns = {name: None for name in self.names}
         self.unresponsive = set()
+        self.muted = set(self._array('faults.mute_odometry'))
 
         # Publishers and subscriptions, per vehicle namespace, built in a loop.
         self.clock_pub = self.create_publisher(ClockMsg, '/clock', 10)
@@ -144,6 +145,9 @@ class FleetSimNode(Node):
         d('obstacles.avoidance_radius_m', Parameter.Type.DOUBLE_ARRAY,
           P(description='avoidance radius r_o per obstacle [m]'))
         d('obstacle_period_s', 1.0, _positive('obstacle track publish period in sim time [s]'))
+        d('faults.mute_odometry', Parameter.Type.STRING_ARRAY,
+          P(description='fault injection (tests, drills): vehicles whose odom and water_velocity are not '
+                        'published; settable at run time'))
 
     def _array(self, name, default=()):
         try:
@@ -210,6 +214,13 @@ class FleetSimNode(Node):
                 if not (isinstance(param.value, float) and param.value > 0):
                     return SetParametersResult(successful=False, reason='lockstep_timeout_s must be > 0')
                 self.lockstep_timeout_s = param.value
+            elif param.name == 'faults.mute_odometry':
+                unknown = sorted(set(param.value or []) - set(self.names))
+                if unknown:
+                    return SetParametersResult(successful=False,
+                                               reason=f'faults.mute_odometry: unknown vehicles {unknown}')
+                self.muted = set(param.value or [])
+                self.get_logger().warning(f'fault injection: odometry muted for {sorted(self.muted) or "nobody"}')
             else:
                 return SetParametersResult(successful=False,
                                            reason=f'{param.name} is read at start-up; restart the simulator')
@@ -318,6 +329,8 @@ class FleetSimNode(Node):
         self.barrier.open(t_ns, skip=self.unresponsive)
         self.step_opened_wall = time.monotonic()
         for i, name in enumerate(self.names):
+            if name in self.muted:
+                continue
             self.odom_pubs[i].publish(cv.arrays_to_odometry(name, t_ns, eta[i], q[i], nu[i], omega[i],
                                                             self.odom_msgs[i]))
             self.water_pubs[i].publish(cv.arrays_to_twist(name, t_ns, nu_r[i], omega_r[i], self.water_msgs[i]))

@@ -122,3 +122,36 @@ def check_obstacles(ids: Sequence[str], rows) -> Optional[str]:
         if not (math.isfinite(avoidance) and radius <= avoidance < 1e4):
             return f'obstacles[{k}].avoidance_radius_m: {avoidance} not in [radius_m, 1e4)'
     return None
+
+
+class StampGuard:
+    """Stamps of one input stream: monotonic, with clock resets recognised, not trusted blindly.
+
+    A stamp older than the last accepted one is rejected, unless ``reset_after`` consecutive
+    messages agree on a new, earlier timeline (each newer than the previous one): that is a
+    restarted simulator or a re-synced clock, and ``check`` returns ``'reset'`` so the caller
+    can drop state built on the old timeline. One stray old stamp cannot cause a reset.
+    """
+
+    def __init__(self, reset_after: int = 3):
+        self.reset_after = reset_after
+        self.last_ns: Optional[int] = None
+        self._candidate: list = []
+
+    def check(self, t_ns: int, now_ns: Optional[int] = None):
+        """-> (status, reason): status 'ok', 'reset' or 'reject'."""
+        problem = check_stamp(t_ns, None, now_ns)
+        if problem:
+            return 'reject', problem
+        if self.last_ns is None or t_ns >= self.last_ns:
+            self.last_ns = t_ns
+            self._candidate = []
+            return 'ok', None
+        if self._candidate and t_ns <= self._candidate[-1]:
+            self._candidate = []
+        self._candidate.append(t_ns)
+        if len(self._candidate) >= self.reset_after:
+            self.last_ns = t_ns
+            self._candidate = []
+            return 'reset', f'header.stamp: clock went back to {t_ns * 1e-9:.3f} s (reset accepted)'
+        return 'reject', check_stamp(t_ns, self.last_ns, None)

@@ -86,6 +86,7 @@ class HandPositionControllerNode(Node):
         self.B = self.model.input_matrix(g('actuation'))
 
         self.rejections = diag.RejectionCounter(self.get_logger())
+        self.stamp_guards = {topic: val.StampGuard() for topic in ('odom', 'water_velocity', 'hand_accel_cmd')}
         self.odom = None           # (t_ns, eta, q, nu, omega)
         self.water = None          # (t_ns, nu_r, omega)
         self.mu = None             # (t_ns, mu)
@@ -157,8 +158,9 @@ class HandPositionControllerNode(Node):
         problem = val.first_problem(
             val.check_frame('header.frame_id', msg.header.frame_id, cv.WORLD_FRAME),
             val.check_frame('child_frame_id', msg.child_frame_id, self.body_frame),
-            val.check_stamp(t_ns, self.odom[0] if self.odom else None, None),
             val.check_odometry(eta, q, nu, omega))
+        if problem is None and not self._stamp_ok('odom', t_ns):
+            return
         if problem:
             self.rejections.reject('odom', problem)
             return
@@ -170,8 +172,9 @@ class HandPositionControllerNode(Node):
         nu_r, omega = cv.twist_to_arrays(msg)
         problem = val.first_problem(
             val.check_frame('header.frame_id', msg.header.frame_id, self.body_frame),
-            val.check_stamp(t_ns, self.water[0] if self.water else None, None),
             val.check_water_velocity(nu_r, omega))
+        if problem is None and not self._stamp_ok('water_velocity', t_ns):
+            return
         if problem:
             self.rejections.reject('water_velocity', problem)
             return
@@ -183,8 +186,9 @@ class HandPositionControllerNode(Node):
         mu = cv.accel_to_array(msg)
         problem = val.first_problem(
             val.check_frame('header.frame_id', msg.header.frame_id, cv.WORLD_FRAME),
-            val.check_stamp(t_ns, self.mu[0] if self.mu else None, None),
             val.check_hand_accel(mu))
+        if problem is None and not self._stamp_ok('hand_accel_cmd', t_ns):
+            return
         if problem:
             self.rejections.reject('hand_accel_cmd', problem)
             return
@@ -194,6 +198,20 @@ class HandPositionControllerNode(Node):
         # failsafe output (mu came back): the simulator takes the newer command for an open step.
         if self.lockstep and self._state_ns() == t_ns and (self.answered_ns != t_ns or self.in_failsafe):
             self._answer(t_ns)
+
+    def _stamp_ok(self, topic: str, t_ns: int) -> bool:
+        """Stamps must not go backwards; a clock reset (restarted simulator) clears our state."""
+        status, reason = self.stamp_guards[topic].check(t_ns)
+        if status == 'reject':
+            self.rejections.reject(topic, reason)
+            return False
+        if status == 'reset':
+            self.get_logger().warning(f'{self.vehicle}: {topic} {reason}; starting over on the new clock')
+            self.odom = self.water = self.mu = None
+            self.answered_ns = None
+            for guard in self.stamp_guards.values():
+                guard.last_ns = None if guard is not self.stamp_guards[topic] else guard.last_ns
+        return True
 
     def _state_ns(self) -> Optional[int]:
         if self.odom is None or self.water is None or self.odom[0] != self.water[0]:

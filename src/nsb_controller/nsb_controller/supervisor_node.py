@@ -80,6 +80,7 @@ class NsbSupervisorNode(Node):
         self.index = {name: i for i, name in enumerate(self.names)}
 
         self.rejections = diag.RejectionCounter(self.get_logger())
+        self.stamp_guards = [val.StampGuard() for _ in self.names]
         # Latest accepted state per vehicle: stamp, hand position, ground hand velocity.
         self.stamp_ns = np.full(self.n, -1, dtype=np.int64)
         self.p_ned = np.zeros((self.n, 3))
@@ -165,11 +166,16 @@ class NsbSupervisorNode(Node):
         problem = val.first_problem(
             val.check_frame('header.frame_id', msg.header.frame_id, cv.WORLD_FRAME),
             val.check_frame('child_frame_id', msg.child_frame_id, cv.body_frame(vehicle)),
-            val.check_stamp(t_ns, int(self.stamp_ns[i]) if self.stamp_ns[i] >= 0 else None, None),
             val.check_odometry(eta, q, nu, omega))
         if problem:
             self.rejections.reject(topic, problem)
             return
+        status, reason = self.stamp_guards[i].check(t_ns)
+        if status == 'reject':
+            self.rejections.reject(topic, reason)
+            return
+        if status == 'reset':
+            self._reset_clock(vehicle, reason)
         R = rotation_matrices((q / np.linalg.norm(q))[None, :])
         p, v = hand_point_and_velocity(R, eta[None, :], nu[None, :], omega[None, :], self.h)
         self.p_ned[i] = p[0]
@@ -179,6 +185,16 @@ class NsbSupervisorNode(Node):
             self.pending_ns = t_ns
             self.pending_since = time.monotonic()
         self._maybe_update(waited=False)
+
+    def _reset_clock(self, vehicle: str, reason: str):
+        """The simulator (or the fleet's clock) restarted: start the mission logic over."""
+        self.get_logger().warning(f'/{vehicle}/odom {reason}; restarting the supervisor state on the new clock')
+        for guard in self.stamp_guards:
+            guard.last_ns = None
+        self.stamp_ns[:] = -1
+        self.pending_ns = self.last_update_ns = self.last_sent_ns = None
+        self.last_markers_ns = self.last_diag_ns = None
+        self.core = NsbSupervisor(self.core.config)
 
     def _on_obstacles(self, msg: ObstacleTrackArray):
         ids, rows = cv.obstacles_to_array(msg)
