@@ -157,6 +157,8 @@ def run(args) -> int:
         bag_dir = out / 'bag'
         if record:
             group.start('recorder', [sys.executable, '-m', 'fleet_mission.recorder', '--out', str(bag_dir),
+                                     '--meta', f'scenario={scenario.name}',
+                                     f'd_colav_m={d["supervisor"]["d_colav_m"]}',
                                      '--topics', *_vehicle_topics(scenario.vehicle_names)])
             expected_nodes['recorder'] = 'fleet_recorder'
         group.start_node('nsb_supervisor', 'nsb_controller', 'nsb_supervisor',

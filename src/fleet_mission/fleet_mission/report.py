@@ -726,10 +726,12 @@ def plot_trajectories(data: MissionData, path_png) -> Path:
         t0, t1 = data.sim_span_s
         marker_times = list(np.arange(t0, t1 + 1e-9, MARKER_PERIOD_S))
     kind = 'hand'
+    extent = []   # north-east points the view must show: trajectories and obstacle circles
     for color, name in zip(colors, data.vehicles):
         t, p, kind = data.vehicle[name].trajectory()
         if not len(t):
             continue
+        extent.append(p[:, :2])
         ax.plot(p[:, 1], p[:, 0], '-', color=color, lw=1.5, label=f'{name} ({kind})')
         ax.plot(p[0, 1], p[0, 0], 'o', color=color, ms=5, mfc='white')
         drawn = True
@@ -758,6 +760,7 @@ def plot_trajectories(data: MissionData, path_png) -> Path:
             ax.add_patch(Circle((centre[1], centre[0]), r, color='tab:gray', alpha=alpha, lw=0))
             ax.add_patch(Circle((centre[1], centre[0]), ra, fill=False, ls='--', color='tab:red',
                                 lw=1.0, alpha=alpha))
+            extent.append(np.array([[centre[0] - ra, centre[1] - ra], [centre[0] + ra, centre[1] + ra]]))
         centre = obstacle.position_at(times[-1])
         ax.annotate(oid, (centre[1], centre[0]), ha='center', va='center', fontsize=8)
         if obstacle.moving and len(times) > 1:
@@ -780,7 +783,16 @@ def plot_trajectories(data: MissionData, path_png) -> Path:
                 transform=ax.transAxes)
     ax.set_xlabel('East  (y_NED) [m]')
     ax.set_ylabel('North  (x_NED) [m]')
-    ax.set_aspect('equal', adjustable='datalim')
+    if extent:
+        # Frame what was flown, not the whole desired path (a straight line runs for kilometres).
+        points = np.vstack(extent)
+        lo, hi = points.min(axis=0), points.max(axis=0)
+        centre, half = (lo + hi) / 2.0, max(float(np.max(hi - lo)) / 2.0, 10.0) * 1.1 + 10.0
+        ax.set_xlim(centre[1] - half, centre[1] + half)
+        ax.set_ylim(centre[0] - half, centre[0] + half)
+        ax.set_aspect('equal', adjustable='box')
+    else:
+        ax.set_aspect('equal', adjustable='datalim')
     ax.grid(True, alpha=0.3)
     title = data.custom_data.get('scenario')
     ax.set_title(f'Trajectories in the north-east plane{" - " + title if title else ""}')
