@@ -37,6 +37,7 @@ from auv_model.params import load_params
 from fleet_common import conversions as cv
 from fleet_common import diagnostics as diag
 from fleet_common import validation as val
+from fleet_common.spin import spin
 from fleet_common.qos import COMMAND_QOS, LATCHED_QOS, STATE_QOS
 from fleet_msgs.msg import ObstacleTrackArray
 
@@ -367,7 +368,7 @@ def main(args=None):
     node = None
     try:
         node = FleetSimNode()
-        rclpy.spin(node)
+        spin([node])
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except (ValueError, OSError, InvalidParameterValueException) as err:

@@ -25,7 +25,7 @@ import numpy as np
 import rclpy
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParametersResult
 from rclpy.exceptions import InvalidParameterValueException
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import ExternalShutdownException
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 
@@ -38,6 +38,7 @@ from auv_model.params import load_params
 from fleet_common import conversions as cv
 from fleet_common import diagnostics as diag
 from fleet_common import validation as val
+from fleet_common.spin import spin
 from fleet_common.qos import COMMAND_QOS, STATE_QOS
 from fleet_msgs.msg import HandState
 
@@ -327,12 +328,10 @@ def main(args=None):
     options = parser.parse_args(ros_argv[1:])
     rclpy.init(args=argv)
     nodes: List[HandPositionControllerNode] = []
-    executor = SingleThreadedExecutor()
     try:
         for vehicle in (options.vehicles or [None]):
             nodes.append(HandPositionControllerNode(vehicle))
-            executor.add_node(nodes[-1])
-        executor.spin()
+        spin(nodes)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except (ValueError, OSError, InvalidParameterValueException) as err:

@@ -38,6 +38,7 @@ from auv_model.lauv import rotation_matrices
 from fleet_common import conversions as cv
 from fleet_common import diagnostics as diag
 from fleet_common import validation as val
+from fleet_common.spin import spin
 from fleet_common.qos import COMMAND_QOS, LATCHED_QOS, STATE_QOS, STATUS_QOS
 from fleet_msgs.msg import FleetStatus, ObstacleTrackArray
 
@@ -383,7 +384,7 @@ def main(args=None):
     node = None
     try:
         node = NsbSupervisorNode()
-        rclpy.spin(node)
+        spin([node])
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except (ValueError, OSError, InvalidParameterValueException) as err:
