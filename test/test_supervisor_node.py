@@ -41,6 +41,9 @@ class Fleet:
             self.node.create_subscription(AccelStamped, f'/{v}/hand_accel_cmd',
                                           lambda m, v=v: self._on_mu(v, m), COMMAND_QOS)
         self.node.create_subscription(FleetStatus, '/fleet/status', self._on_status, STATUS_QOS)
+        from visualization_msgs.msg import MarkerArray
+        self.markers = []
+        self.node.create_subscription(MarkerArray, '/fleet/markers', self.markers.append, 10)
         hands = np.array([-5.0, -100.0, 18.0]) + np.array([[0, -15, -7], [0, 15, -7], [0, 0, 14.0]])
         self.eta0 = hands - np.array([H, 0, 0])
         self.current = np.array([0.0, 0.25, 0.05])
@@ -104,6 +107,23 @@ def test_mu_for_every_vehicle_and_status_match_the_core(procs, ros_in_test, tmp_
         assert status.obstacle_avoidance_active == out.obstacle_avoidance_active
         assert list(status.vehicle_names) == NAMES and not status.stale_vehicles
         assert np.all(np.isfinite(got))
+    assert spin_until(fleet.executor, lambda: len(fleet.markers) >= 2, 5)
+    from fleet_common import conversions as cv
+    last = fleet.markers[-1]
+    t_ns = cv.stamp_to_ns(last.markers[0].header.stamp)
+    by_ns = {}
+    for m in last.markers:
+        by_ns.setdefault(m.ns, []).append(m)
+        assert m.header.frame_id == 'world_ned'
+    assert len(by_ns['vehicles']) == 3 and len(by_ns['formation_slots']) == 3
+    eta, _ = fleet.state(t_ns // DT_NS)
+    for i, m in enumerate(by_ns['vehicles']):
+        p = m.pose.position
+        np.testing.assert_allclose([p.x, p.y, p.z], eta[i] + [H, 0, 0], atol=1e-9)
+        assert m.text == NAMES[i]
+    (body,), (ring,) = by_ns['obstacles'], by_ns['avoidance_radius']
+    assert (body.scale.x, ring.scale.x) == (20.0, 40.0)
+    assert (body.pose.position.x, body.pose.position.y) == (100.0, -10.0)
 
 
 def test_vehicle_whose_odometry_stops_is_flagged_and_others_commanded(procs, ros_in_test, tmp_path):

@@ -314,6 +314,22 @@ class FleetSimNode(Node):
         world = self.world
         t_ns = world.t_ns
         stamp = cv.ns_to_stamp(t_ns)
+        eta, q, nu, omega = world.odometry_arrays()
+        nu_r, omega_r = world.water_velocity_arrays()
+        if self.end_time_ns and t_ns >= self.end_time_ns:
+            self.finished = True
+        self.barrier.open(t_ns, skip=self.unresponsive)
+        self.step_opened_wall = time.monotonic()
+        # What the loop waits on goes first (odometry for the supervisor, water velocity for
+        # the controllers); clock, obstacles and diagnostics after.
+        for i, name in enumerate(self.names):
+            if name not in self.muted:
+                self.odom_pubs[i].publish(cv.arrays_to_odometry(name, t_ns, eta[i], q[i], nu[i], omega[i],
+                                                                self.odom_msgs[i]))
+        for i, name in enumerate(self.names):
+            if name not in self.muted:
+                self.water_pubs[i].publish(cv.arrays_to_twist(name, t_ns, nu_r[i], omega_r[i],
+                                                              self.water_msgs[i]))
         clock = ClockMsg()
         clock.clock = stamp
         self.clock_pub.publish(clock)
@@ -323,18 +339,6 @@ class FleetSimNode(Node):
         if self.last_diag_ns is None or t_ns - self.last_diag_ns >= NS_PER_S:
             self.last_diag_ns = t_ns
             self._publish_diagnostics(stamp)
-        eta, q, nu, omega = world.odometry_arrays()
-        nu_r, omega_r = world.water_velocity_arrays()
-        if self.end_time_ns and t_ns >= self.end_time_ns:
-            self.finished = True
-        self.barrier.open(t_ns, skip=self.unresponsive)
-        self.step_opened_wall = time.monotonic()
-        for i, name in enumerate(self.names):
-            if name in self.muted:
-                continue
-            self.odom_pubs[i].publish(cv.arrays_to_odometry(name, t_ns, eta[i], q[i], nu[i], omega[i],
-                                                            self.odom_msgs[i]))
-            self.water_pubs[i].publish(cv.arrays_to_twist(name, t_ns, nu_r[i], omega_r[i], self.water_msgs[i]))
         if self.finished:
             self.get_logger().info(f'end time {t_ns / NS_PER_S:g} s reached; holding the final state')
 

@@ -30,6 +30,12 @@ def spin(nodes, executor=None) -> None:
     executor = executor or make_executor()
     for node in nodes:
         executor.add_node(node)
+    profile_dir = os.environ.get('AUV_FLEET_PROFILE_DIR')
+    profiler = None
+    if profile_dir:  # cProfile the callbacks of this process (AUV_FLEET_PROFILE_DIR=/tmp/prof)
+        import cProfile
+        profiler = cProfile.Profile()
+        profiler.enable()
     try:
         # spin() of the EventsExecutor does not return on shutdown (rclpy 7): loop on spin_once.
         while rclpy.ok():
@@ -38,3 +44,8 @@ def spin(nodes, executor=None) -> None:
         pass
     finally:
         executor.shutdown()
+        if profiler is not None:
+            profiler.disable()
+            os.makedirs(profile_dir, exist_ok=True)
+            name = '_'.join(node.get_fully_qualified_name().strip('/').replace('/', '.') for node in nodes)
+            profiler.dump_stats(os.path.join(profile_dir, f'{name or "node"}.{os.getpid()}.prof'))

@@ -246,6 +246,7 @@ def run(args) -> int:
         # Ignore further Ctrl-C while we shut down and write the report.
         signal.signal(signal.SIGINT, signal.SIG_IGN)
         progress.done()
+        cpu_s = {p.name: p.cpu_time_s() for p in group.processes}
         recorder = [p for p in group.processes if p.name == 'recorder']
         others = [p for p in group.processes if p.name != 'recorder']
         for proc in others:
@@ -268,7 +269,8 @@ def run(args) -> int:
     node_exits = {p.name: p.poll() for p in group.processes}
     mission = {'scenario': scenario.name, 'exit_reason': exit_reason, 'exit_code': exit_code,
                'wall_time_total_s': wall_time_s, 'ros_domain_id': reservation.domain_id,
-               'recorded': record, 'node_exit_codes': node_exits}
+               'recorded': record, 'node_exit_codes': node_exits,
+               'node_cpu_time_s': {name: round(v, 2) for name, v in cpu_s.items() if v is not None}}
     (out / RUN_MARKER).write_text(json.dumps(mission, indent=2) + '\n')
     metrics = None
     if record:

@@ -109,6 +109,15 @@ class ManagedProcess:
     def pid(self) -> int:
         return self.popen.pid
 
+    def cpu_time_s(self) -> Optional[float]:
+        """User + system CPU seconds of the process so far (Linux /proc), None if gone."""
+        try:
+            fields = Path(f'/proc/{self.pid}/stat').read_text().rsplit(')', 1)[1].split()
+        except (OSError, IndexError):
+            return None
+        ticks = os.sysconf('SC_CLK_TCK')
+        return (int(fields[11]) + int(fields[12])) / ticks
+
     def log_tail(self, lines: int = 20) -> str:
         try:
             text = self.log_path.read_text(errors='replace')

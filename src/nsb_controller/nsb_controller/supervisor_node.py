@@ -238,6 +238,7 @@ class NsbSupervisorNode(Node):
             self.get_logger().info(f'{self.names[i]}: odometry is back; rejoining the formation')
         self.stale = stale
         active = ~stale
+        status_due = False
         due = self.last_update_ns is None or t_ns - self.last_update_ns >= self.period_ns - self.period_ns // 100
         if (due or np.any(newly_stale) or np.any(recovered)) and np.any(active):
             dt = (t_ns - self.last_update_ns) / NS_PER_S if self.last_update_ns is not None else self.period_ns / NS_PER_S
@@ -250,14 +251,17 @@ class NsbSupervisorNode(Node):
                 self.last_output = output
                 self.last_update_ns = t_ns
                 self.updates += 1
-                self._publish_status(t_ns, output)
+                status_due = True
             else:  # never send NaN on: hold the last command
                 self.rejections.reject('nsb core', 'non-finite mu computed; holding the last command')
         elif not np.any(active):
             self.mu_ned = np.zeros((self.n, 3))
         self.last_sent_ns = t_ns
+        # mu first: the controllers (and in lockstep the simulator) wait for it; the rest after.
         for i in range(self.n):
             self.mu_pubs[i].publish(cv.array_to_accel(t_ns, self.mu_ned[i], self.accel_msgs[i]))
+        if status_due:
+            self._publish_status(t_ns, self.last_output)
         if self.markers_period_ns and (self.last_markers_ns is None or
                                        t_ns - self.last_markers_ns >= self.markers_period_ns):
             self.last_markers_ns = t_ns
@@ -324,35 +328,55 @@ class NsbSupervisorNode(Node):
             msg.poses.append(pose)
         self.path_pub.publish(msg)
 
+    def _marker(self, ns: str, ident: int, kind: int, rgba) -> Marker:
+        m = Marker()
+        m.header.frame_id = cv.WORLD_FRAME
+        m.ns, m.id, m.type, m.action = ns, ident, kind, Marker.ADD
+        m.pose.orientation.w = 1.0
+        m.color.r, m.color.g, m.color.b, m.color.a = rgba
+        return m
+
     def _publish_markers(self, t_ns: int):
-        stamp = cv.ns_to_stamp(t_ns)
-        markers = MarkerArray()
-
-        def marker(ns, ident, kind, position, scale, rgba):
-            m = Marker()
-            m.header.stamp = stamp
-            m.header.frame_id = cv.WORLD_FRAME
-            m.ns, m.id, m.type, m.action = ns, ident, kind, Marker.ADD
-            cv.set_point(m.pose.position, position)
-            m.pose.orientation.w = 1.0
-            m.scale.x, m.scale.y, m.scale.z = scale
-            m.color.r, m.color.g, m.color.b, m.color.a = rgba
-            markers.markers.append(m)
-            return m
-
-        for i, name in enumerate(self.names):
-            m = marker('vehicles', i, Marker.SPHERE, self.p_ned[i], (2.0, 2.0, 2.0),
-                       (0.5, 0.5, 0.5, 1.0) if self.stale[i] else (1.0, 0.6, 0.0, 1.0))
-            m.text = name
-            if self.last_output is not None:
-                marker('formation_slots', i, Marker.SPHERE, self.last_output.desired_positions_ned[i],
-                       (1.0, 1.0, 1.0), (0.0, 0.8, 0.2, 0.6))
+        """Vehicles, formation slots, obstacles and avoidance radii. The Marker objects are built
+        once and only moved afterwards (building them is most of the cost)."""
         rows = self._obstacles_at(t_ns)
-        for k, row in enumerate(rows):
-            marker('obstacles', k, Marker.CYLINDER, row[:3], (2 * row[6], 2 * row[6], 60.0), (0.6, 0.2, 0.2, 0.9))
-            marker('avoidance_radius', k, Marker.CYLINDER, row[:3], (2 * row[7], 2 * row[7], 1.0),
-                   (1.0, 0.0, 0.0, 0.25))
-        self.markers_pub.publish(markers)
+        key = (len(rows), self.last_output is not None)
+        if getattr(self, '_marker_key', None) != key:
+            self._marker_key = key
+            self._vehicle_markers = []
+            for i, name in enumerate(self.names):
+                m = self._marker('vehicles', i, Marker.SPHERE, (1.0, 0.6, 0.0, 1.0))
+                m.scale.x = m.scale.y = m.scale.z = 2.0
+                m.text = name
+                self._vehicle_markers.append(m)
+            self._slot_markers = []
+            if self.last_output is not None:
+                for i in range(self.n):
+                    m = self._marker('formation_slots', i, Marker.SPHERE, (0.0, 0.8, 0.2, 0.6))
+                    m.scale.x = m.scale.y = m.scale.z = 1.0
+                    self._slot_markers.append(m)
+            self._obstacle_markers = []
+            for k in range(len(rows)):
+                body = self._marker('obstacles', k, Marker.CYLINDER, (0.6, 0.2, 0.2, 0.9))
+                ring = self._marker('avoidance_radius', k, Marker.CYLINDER, (1.0, 0.0, 0.0, 0.25))
+                self._obstacle_markers.append((body, ring))
+            self._marker_array = MarkerArray(markers=self._vehicle_markers + self._slot_markers +
+                                             [m for pair in self._obstacle_markers for m in pair])
+        stamp = cv.ns_to_stamp(t_ns)
+        for i, m in enumerate(self._vehicle_markers):
+            m.header.stamp = stamp
+            cv.set_point(m.pose.position, self.p_ned[i])
+            m.color.r, m.color.g, m.color.b = (0.5, 0.5, 0.5) if self.stale[i] else (1.0, 0.6, 0.0)
+        for i, m in enumerate(self._slot_markers):
+            m.header.stamp = stamp
+            cv.set_point(m.pose.position, self.last_output.desired_positions_ned[i])
+        for (body, ring), row in zip(self._obstacle_markers, rows):
+            for m, radius, height in ((body, row[6], 60.0), (ring, row[7], 1.0)):
+                m.header.stamp = stamp
+                cv.set_point(m.pose.position, row[:3])
+                m.scale.x = m.scale.y = 2.0 * radius
+                m.scale.z = height
+        self.markers_pub.publish(self._marker_array)
 
     def _publish_diagnostics(self, t_ns: int):
         stale_names = [name for name, s in zip(self.names, self.stale) if s]

@@ -1,0 +1,626 @@
+"""auv-fleet benchmark: what the ROS 2 graph costs, against the same work in one process.
+
+    python -m fleet_mission.bench --out runs/bench [--quick] [--only PHASES] [--wait-idle S]
+
+Every figure is measured in this run (nothing is copied from earlier runs); the table is printed
+and written to OUT/bench.txt, the figures to OUT/bench.json. Goals are printed next to the
+figures with PASS/MISS; nothing is asserted. Phases (default order):
+
+  micro      nsb_step_us, sim_step_us for n = 3, 10, 30, 50 (in process, no ROS)
+  core       core_rtf: the paper mission closed in one process with the same core code
+  roundtrip  bare_roundtrip_ms: ping/echo between two plain rclpy processes
+  lockstep   lockstep_rtf: the paper mission through ``fleet_mission run`` (recorded; metrics.json)
+  probe      the same mission without the recorder, watched by a passive probe: RTF and the
+             per-hop latencies of one lockstep step (simulator -> supervisor -> controller -> simulator)
+  fleet50    lockstep_rtf_50: 50 vehicles in formation through the graph (controllers grouped)
+  realtime   realtime_latency_ms_p50/p99: real-time mode, state stamp -> command, third observer
+
+While a mission runs, the bench reads its processes' CPU time from /proc (Linux), so it can say
+which node the time goes to, and how much CPU other work on the machine took meanwhile.
+"""
+from __future__ import annotations
+
+import argparse
+import datetime
+import json
+import math
+import os
+import platform
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+from typing import Dict, List, Optional
+
+import numpy as np
+
+from .bench_tools import core_loop, procwatch
+from .bench_tools import scenarios as bscn
+from .processes import ProcessGroup, find_executable, reserve_domain_id, ros_environment
+
+NS = (3, 10, 30, 50)
+PHASES = ('micro', 'core', 'roundtrip', 'lockstep', 'probe', 'fleet50', 'realtime')
+
+FULL = dict(roundtrips=2000, roundtrip_warmup=200, paper_s=400.0, probe_s=400.0, core_s=400.0,
+            nsb_steps=300, sim_repeats=150, fleet_n=50, fleet_s=60.0, realtime_s=60.0)
+QUICK = dict(roundtrips=500, roundtrip_warmup=100, paper_s=60.0, probe_s=60.0, core_s=100.0,
+             nsb_steps=100, sim_repeats=50, fleet_n=50, fleet_s=10.0, realtime_s=20.0)
+
+# Goals (printed, never asserted).
+GOALS = {
+    'lockstep_rtf': ('>=', 20.0),
+    'graph_overhead_ratio': ('<=', 2.0),
+    'nsb_step_us[50]': ('<=', 2000.0),
+    'nsb_growth_exponent': ('<=', 2.2),     # "~n^2 or better": 2 plus a little fitting slack
+    'lockstep_rtf_50': ('>=', 1.0),
+    'realtime_latency_ms_p99': ('<=', 5.0),
+}
+FOREIGN_WARN = 0.10     # other work above 10 % of the machine during a phase: say so
+
+
+# ---------------------------------------------------------------------------- helpers
+def _pct(values, q) -> Optional[float]:
+    return float(np.percentile(values, q)) if len(values) else None
+
+
+class Phase:
+    """Wall time, our CPU (this process and every reaped descendant) and the machine's busy time."""
+
+    def __init__(self, name: str):
+        self.name = name
+
+    def __enter__(self) -> 'Phase':
+        self.t0, self.c0, self.b0 = time.monotonic(), self._own(), procwatch.machine_busy_s()
+        return self
+
+    @staticmethod
+    def _own() -> float:
+        t = os.times()
+        return t.user + t.system + t.children_user + t.children_system
+
+    def __exit__(self, *exc) -> None:
+        self.wall_s = time.monotonic() - self.t0
+        self.own_cpu_s = self._own() - self.c0
+        busy = procwatch.machine_busy_s() - self.b0
+        self.foreign_cpu_s = max(0.0, busy - self.own_cpu_s)
+        ncpu = os.cpu_count() or 1
+        self.foreign_share = self.foreign_cpu_s / (ncpu * self.wall_s) if self.wall_s > 0 else 0.0
+
+    def as_dict(self) -> dict:
+        return {'wall_s': round(self.wall_s, 2), 'own_cpu_s': round(self.own_cpu_s, 2),
+                'foreign_cpu_s': round(self.foreign_cpu_s, 2), 'foreign_share': round(self.foreign_share, 3)}
+
+
+def foreign_load(seconds: float = 1.0) -> float:
+    """Share of the machine used by others over ``seconds`` while this process sleeps."""
+    b0, c0 = procwatch.machine_busy_s(), Phase._own()
+    time.sleep(seconds)
+    busy = procwatch.machine_busy_s() - b0 - (Phase._own() - c0)
+    return max(0.0, busy) / ((os.cpu_count() or 1) * seconds)
+
+
+def wait_idle(limit_s: float, log) -> Optional[float]:
+    """Wait (up to limit_s) until others use < 10 % of the machine; returns the last share seen."""
+    if limit_s <= 0:
+        return None
+    deadline = time.monotonic() + limit_s
+    share = foreign_load(1.0)
+    while share > FOREIGN_WARN and time.monotonic() < deadline:
+        log(f'  waiting for the machine: other work uses {100 * share:.0f} % of it')
+        share = foreign_load(2.0)
+    return share
+
+
+def machine_info() -> dict:
+    info = {'nproc': os.cpu_count(), 'python': platform.python_version(),
+            'platform': platform.platform(), 'numpy': np.__version__,
+            'OPENBLAS_CORETYPE': os.environ.get('OPENBLAS_CORETYPE'),
+            'OPENBLAS_NUM_THREADS': os.environ.get('OPENBLAS_NUM_THREADS')}
+    try:
+        info['affinity_cpus'] = len(os.sched_getaffinity(0))
+    except AttributeError:
+        pass
+    try:
+        with open('/proc/cpuinfo') as fh:
+            for line in fh:
+                if line.startswith('model name'):
+                    info['cpu_model'] = line.split(':', 1)[1].strip()
+                    break
+    except OSError:
+        pass
+    try:
+        from importlib.metadata import version
+        info['rclpy'] = version('ros-rclpy')
+    except Exception:
+        pass
+    try:
+        info['rmw'] = os.environ.get('RMW_IMPLEMENTATION') or 'rmw_fastrtps_cpp (default)'
+        info['loadavg_start'] = list(os.getloadavg())
+    except OSError:
+        pass
+    try:
+        root = bscn.repo_root()
+        head = subprocess.run(['git', '-C', str(root), 'rev-parse', '--short', 'HEAD'], capture_output=True,
+                              text=True, timeout=10)
+        dirty = subprocess.run(['git', '-C', str(root), 'status', '--porcelain', '--untracked-files=no'],
+                               capture_output=True, text=True, timeout=10)
+        info['git_head'] = head.stdout.strip() or None
+        info['git_dirty_files'] = len([x for x in dirty.stdout.splitlines() if x.strip()])
+    except (OSError, subprocess.SubprocessError, FileNotFoundError):
+        pass
+    return info
+
+
+def fleet_mission_executable() -> str:
+    try:
+        return find_executable('fleet_mission', 'fleet_mission')
+    except FileNotFoundError:
+        exe = shutil.which('fleet_mission')
+        if exe:
+            return exe
+        raise
+
+
+# ---------------------------------------------------------------------------- phases
+def run_micro(cfg, root: Path) -> dict:
+    from auv_model.lauv import LauvModel
+    from auv_model.params import load_params
+    model = LauvModel(load_params(root / bscn.NOMINAL_MODEL))
+    nsb, sim = {}, {}
+    for n in NS:
+        nsb[n] = core_loop.nsb_step_us(n, steps=cfg['nsb_steps'])
+        sim[n] = core_loop.sim_step_us(n, model, repeats=cfg['sim_repeats'])
+    return {
+        'nsb': nsb, 'sim': sim,
+        'nsb_growth_exponent': core_loop.fit_exponent(NS, [nsb[n]['median_us'] for n in NS]),
+        'sim_growth_exponent': core_loop.fit_exponent(NS, [sim[n]['median_us'] for n in NS]),
+        'hand_command_us_n1': core_loop.hand_command_us(model, 1),
+    }
+
+
+def run_core(cfg, root: Path) -> dict:
+    from . import scenario as scn
+    scenario = scn.load(root / bscn.PAPER_SCENARIO)
+    return core_loop.core_mission(scenario, cfg['core_s'])
+
+
+def run_roundtrip(cfg, work: Path) -> dict:
+    out_file = work / 'roundtrip' / 'rtt.json'
+    if out_file.exists():
+        out_file.unlink()
+    with reserve_domain_id() as reservation:
+        env = ros_environment(reservation.domain_id)
+        with ProcessGroup(work / 'roundtrip', env) as group:
+            group.start('echo', [sys.executable, '-m', 'fleet_mission.bench_tools.pingpong', 'echo'])
+            ping = group.start('ping', [sys.executable, '-m', 'fleet_mission.bench_tools.pingpong', 'ping',
+                                        '--count', str(cfg['roundtrips']), '--warmup', str(cfg['roundtrip_warmup']),
+                                        '--out', str(out_file)])
+            try:
+                ping.popen.wait(60.0 + cfg['roundtrips'] * 0.05)
+            except subprocess.TimeoutExpired:
+                pass
+        if not out_file.is_file():
+            raise RuntimeError(f'ping produced no result; see {ping.log_path}:\n{ping.log_tail()}')
+    data = json.loads(out_file.read_text())
+    rtt_ms = np.asarray(data['rtt_us']) * 1e-3
+    return {'median_ms': float(np.median(rtt_ms)), 'p99_ms': _pct(rtt_ms, 99), 'p90_ms': _pct(rtt_ms, 90),
+            'min_ms': float(rtt_ms.min()), 'mean_ms': float(rtt_ms.mean()), 'count': int(rtt_ms.size),
+            'lost': data['lost'], 'ping_cpu_ms_per_roundtrip': 1e3 * data['ping_cpu_s'] / max(1, rtt_ms.size)}
+
+
+def _probe_latencies(probe: dict, vehicle: str = 'auv0') -> dict:
+    """Per stamp t: receive times (probe clock) of odom(t), mu(t), wrench(t) and odom(t + period)."""
+    topics = probe.get('topics', {})
+    odom = {int(k): v for k, v in topics.get(f'/{vehicle}/odom', {}).items()}
+    mu = {int(k): v for k, v in topics.get(f'/{vehicle}/hand_accel_cmd', {}).items()}
+    wrench = {int(k): v for k, v in topics.get(f'/{vehicle}/wrench_cmd', {}).items()}
+    stamps = sorted(odom)
+    out = {'odom_count': len(odom), 'mu_count': len(mu), 'wrench_count': len(wrench)}
+
+    def series(a, b, shift=False):
+        vals = []
+        for i, t in enumerate(stamps):
+            if shift:
+                if i + 1 >= len(stamps) or t not in a:
+                    continue
+                vals.append((odom[stamps[i + 1]] - a[t]) * 1e-6)
+            elif t in a and t in b:
+                vals.append((b[t] - a[t]) * 1e-6)
+        return vals
+
+    out['odom_to_wrench_ms'] = series(odom, wrench)
+    out['odom_to_mu_ms'] = series(odom, mu)
+    out['mu_to_wrench_ms'] = series(mu, wrench)
+    out['wrench_to_next_odom_ms'] = series(wrench, None, shift=True)
+    out['odom_period_ms'] = [(odom[b] - odom[a]) * 1e-6 for a, b in zip(stamps, stamps[1:])]
+    return out
+
+
+def _summary(values: List[float]) -> Optional[dict]:
+    if not values:
+        return None
+    v = np.asarray(values)
+    return {'p50': float(np.median(v)), 'p90': _pct(v, 90), 'p99': _pct(v, 99), 'max': float(v.max()),
+            'mean': float(v.mean()), 'count': int(v.size)}
+
+
+def run_mission(name: str, scenario_file: Path, work: Path, record: bool, probe: bool, probe_clock: bool,
+                duration_s: float, log) -> dict:
+    """``fleet_mission run`` as a subprocess, watched from /proc, optionally with the latency probe."""
+    mission_dir = work / 'missions' / name
+    if mission_dir.exists():
+        shutil.rmtree(mission_dir)   # ours; the cli recreates it (and the log triggers must not see old logs)
+    mission_dir.parent.mkdir(parents=True, exist_ok=True)
+    argv = [fleet_mission_executable(), 'run', str(scenario_file), '--out', str(mission_dir), '--quiet']
+    if not record:
+        argv.append('--no-record')
+    cli_log = work / f'{name}.cli.log'
+    probe_file = work / f'{name}.probe.json'
+    if probe_file.exists():
+        probe_file.unlink()
+    probe_group: Dict[str, ProcessGroup] = {}
+
+    def start_probe(domain_id: int) -> None:
+        group = ProcessGroup(work / f'{name}.probe_logs', ros_environment(domain_id))
+        cmd = [sys.executable, '-m', 'fleet_mission.bench_tools.latency_probe', '--out', str(probe_file),
+               '--vehicles', 'auv0']
+        if probe_clock:
+            cmd.append('--clock')
+        group.start('latency_probe', cmd)
+        probe_group['g'] = group
+
+    sim_log = mission_dir / 'logs' / 'fleet_sim.log'
+    t0 = time.monotonic()
+    with open(cli_log, 'wb') as fh:
+        cli = subprocess.Popen(argv, stdout=fh, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
+    watcher = procwatch.TreeWatcher(cli.pid, triggers={
+        'sim_started': procwatch.log_contains(sim_log, 'simulating '),
+        'sim_ended': procwatch.log_contains(sim_log, 'end time ')}, on_domain=start_probe if probe else None)
+    watcher.start()
+    timeout = 30.0 * duration_s + 600.0
+    try:
+        cli.wait(timeout)
+    except subprocess.TimeoutExpired:
+        log(f'  {name}: no end after {timeout:g} s; interrupting it')
+        cli.send_signal(signal.SIGINT)
+        try:
+            cli.wait(60.0)
+        except subprocess.TimeoutExpired:
+            cli.kill()
+            cli.wait()
+    except KeyboardInterrupt:
+        cli.send_signal(signal.SIGINT)
+        cli.wait(60.0)
+        raise
+    finally:
+        watcher.stop()
+        if 'g' in probe_group:
+            probe_group['g'].stop_all()
+    wall_total = time.monotonic() - t0
+    result: dict = {'exit_code': cli.returncode, 'command_wall_s': wall_total, 'record': record,
+                    'mission_dir': str(mission_dir), 'sim_duration_s': duration_s}
+    mission_file = mission_dir / 'mission.json'
+    if mission_file.is_file():
+        mission = json.loads(mission_file.read_text())
+        result['exit_reason'] = mission.get('exit_reason')
+        result['mission_wall_time_total_s'] = mission.get('wall_time_total_s')
+    metrics_file = mission_dir / 'metrics.json'
+    if record and metrics_file.is_file():
+        m = json.loads(metrics_file.read_text())
+        result['metrics'] = {k: m.get(k) for k in (
+            'sim_time_s', 'wall_time_s', 'real_time_factor', 'formation_error_final_m', 'path_error_final_m',
+            'min_inter_vehicle_distance_m', 'min_obstacle_clearance_m', 'colav_active_s',
+            'obstacle_avoidance_active_s', 'max_angular_rate_rad_s')}
+    if result['exit_code'] != 0:
+        tail = cli_log.read_text(errors='replace').splitlines()[-10:] if cli_log.is_file() else []
+        result['cli_log_tail'] = tail
+    cpu = watcher.cpu_between('sim_started', 'sim_ended')
+    if cpu is not None:
+        steps = max(1, int(round(duration_s * 10)))
+        ncpu = os.cpu_count() or 1
+        cpu['cpu_ms_per_step'] = {k: 1e3 * v / steps for k, v in sorted(cpu['per_process_cpu_s'].items())}
+        cpu['foreign_cpu_s'] = max(0.0, cpu['machine_busy_s'] - cpu['tree_cpu_s'])
+        cpu['foreign_share'] = cpu['foreign_cpu_s'] / (ncpu * cpu['wall_s']) if cpu['wall_s'] > 0 else 0.0
+        cpu['machine_share_used_by_mission'] = cpu['tree_cpu_s'] / (ncpu * cpu['wall_s']) if cpu['wall_s'] > 0 \
+            else 0.0
+        result['cpu'] = cpu
+    if probe and probe_file.is_file():
+        data = json.loads(probe_file.read_text())
+        result['probe_cpu_s'] = data.get('probe_cpu_s')
+        lat = _probe_latencies(data)
+        result['latency'] = {k: (_summary(v) if isinstance(v, list) else v) for k, v in lat.items()}
+        clock = data.get('clock')
+        if clock and clock.get('first') and clock.get('last') and clock['last'][0] > clock['first'][0]:
+            (w0, s0), (w1, s1) = clock['first'], clock['last']
+            result['clock'] = {'count': clock['count'], 'sim_span_s': (s1 - s0) * 1e-9,
+                               'wall_span_s': (w1 - w0) * 1e-9, 'rtf': (s1 - s0) / (w1 - w0)}
+    elif probe:
+        result['probe_error'] = 'the probe wrote no result (did the mission start?)'
+    return result
+
+
+# ---------------------------------------------------------------------------- report
+def _fmt(value) -> str:
+    if value is None or (isinstance(value, float) and not math.isfinite(value)):
+        return 'n/a'
+    if isinstance(value, (bool, int, np.integer)):
+        return str(value)
+    a = abs(value)
+    if a == 0:
+        return '0'
+    if a >= 1000:
+        return f'{value:.0f}'
+    if a >= 10:
+        return f'{value:.1f}'
+    if a >= 0.01:
+        return f'{value:.3f}'
+    return f'{value:.2e}'
+
+
+def _goal(key: str, value) -> str:
+    if key not in GOALS:
+        return ''
+    op, target = GOALS[key]
+    if value is None or (isinstance(value, float) and not math.isfinite(value)):
+        return f'goal {op} {target:g}: n/a'
+    ok = value >= target if op == '>=' else value <= target
+    return f'goal {op} {target:g}: {"PASS" if ok else "MISS"}'
+
+
+def build_table(res: dict) -> List[str]:
+    lines = []
+    row = lambda name, value, unit='', goal_key=None: lines.append(  # noqa: E731
+        f'  {name:34s} {_fmt(value):>12s} {unit:10s} {_goal(goal_key or name, value)}')
+    lines.append(f'auv-fleet bench ({res["machine"]["mode"]}): {res["machine"]["nproc"]} cores, '
+                 f'Python {res["machine"]["python"]}, {res["machine"].get("cpu_model", "")}')
+    lines.append('')
+    row('bare_roundtrip_ms (median)', res.get('bare_roundtrip_ms'), 'ms')
+    row('bare_roundtrip_ms_p99', res.get('bare_roundtrip_ms_p99'), 'ms')
+    row('lockstep_rtf', res.get('lockstep_rtf'), 'x')
+    row('lockstep_step_ms', res.get('lockstep_step_ms'), 'ms')
+    row('graph_overhead_ratio', res.get('graph_overhead_ratio'), '')
+    row('core_rtf', res.get('core_rtf'), 'x')
+    row('core final formation error', res.get('core_formation_error_final_m'), 'm')
+    row('core final path error', res.get('core_path_error_final_m'), 'm')
+    for key, unit in (('nsb_step_us', 'us'), ('sim_step_us', 'us'), ('sim_step_us_per_vehicle', 'us/veh')):
+        values = res.get(key) or {}
+        for n in NS:
+            row(f'{key}[{n}]', values.get(n), unit, f'{key}[{n}]')
+    row('nsb_growth_exponent', res.get('nsb_growth_exponent'), '(n^k)')
+    row('sim_growth_exponent', res.get('sim_growth_exponent'), '(n^k)')
+    row('lockstep_rtf_50', res.get('lockstep_rtf_50'), 'x')
+    row('realtime_latency_ms_p50', res.get('realtime_latency_ms_p50'), 'ms')
+    row('realtime_latency_ms_p99', res.get('realtime_latency_ms_p99'), 'ms')
+    d = res.get('details', {})
+    lines.append('')
+    lines.append('where the time goes')
+    for name in ('lockstep', 'probe', 'fleet50', 'realtime'):
+        mission = d.get(name)
+        if not mission:
+            continue
+        cpu = mission.get('cpu')
+        head = f'  {name}: command {mission.get("command_wall_s", 0):.1f} s wall, exit {mission.get("exit_code")}'
+        if 'clock' in mission:
+            head += f', RTF by /clock probe {mission["clock"]["rtf"]:.2f}'
+        if mission.get('metrics', {}).get('real_time_factor'):
+            head += f', RTF by recorder {mission["metrics"]["real_time_factor"]:.2f}'
+        lines.append(head)
+        if cpu:
+            parts = ', '.join(f'{k} {v:.2f}' for k, v in cpu['cpu_ms_per_step'].items())
+            lines.append(f'    CPU ms per 0.1 s step: {parts}')
+            lines.append(f'    mission used {100 * cpu["machine_share_used_by_mission"]:.0f} % of the machine; '
+                         f'other work {100 * cpu["foreign_share"]:.0f} %')
+        lat = mission.get('latency') or {}
+        hops = [(k, lat.get(k)) for k in ('odom_to_mu_ms', 'mu_to_wrench_ms', 'wrench_to_next_odom_ms',
+                                          'odom_to_wrench_ms')]
+        hops = [f'{k[:-3]} p50 {v["p50"]:.2f} / p99 {v["p99"]:.2f} ms' for k, v in hops if v]
+        if hops:
+            lines.append('    auv0 hops (probe): ' + '; '.join(hops))
+    core = d.get('core')
+    if core:
+        ps = core['per_step_us']
+        lines.append(f'  core loop per 0.1 s step: NSB {ps["nsb"]:.0f} us, hand controller {ps["hand_controller"]:.0f} us, '
+                     f'physics {ps["physics"]:.0f} us, glue {ps["glue"]:.0f} us')
+    if 'micro' in d and 'hand_command_us_n1' in d['micro']:
+        lines.append(f'  hand controller command (1 vehicle, as a node calls it): {d["micro"]["hand_command_us_n1"]:.0f} us')
+    warn = [f'{k} ({100 * v["foreign_share"]:.0f} %)' for k, v in res.get('phases', {}).items()
+            if v.get('foreign_share', 0) > FOREIGN_WARN]
+    if warn:
+        lines.append('')
+        lines.append('WARNING: other work used more than 10 % of the machine during: ' + ', '.join(warn) +
+                     '; those figures are disturbed (see phases in bench.json).')
+    errors = res.get('errors') or {}
+    for k, v in errors.items():
+        lines.append(f'ERROR in phase {k}: {v}')
+    return lines
+
+
+NOTES = {
+    'bare_roundtrip_ms': 'median publish -> reply-callback time of geometry_msgs/AccelStamped between two plain '
+                         'rclpy processes (fleet_mission.bench_tools.pingpong ping/echo, own ROS domain id, '
+                         'SingleThreadedExecutor spin_once, reliable keep-last 10) after warm-up; p99 alongside.',
+    'lockstep_rtf': 'paper_spiral through `fleet_mission run` (recorder on): metrics.json real_time_factor = sim '
+                    'span / wall span of the recorded state messages. lockstep_step_ms = 100 / lockstep_rtf '
+                    '(wall ms per 0.1 s step). graph_overhead_ratio = lockstep_step_ms / (1.5 x bare_roundtrip_ms): '
+                    'a step needs sim -> supervisor -> controller -> sim, 1.5 round trips.',
+    'lockstep_probe': 'details.probe: the same mission with --no-record, watched by a passive probe '
+                      '(bench_tools.latency_probe, raw subscriptions to /clock and auv0 odom, hand_accel_cmd, '
+                      'wrench_cmd): RTF from /clock, and per step the hops odom(t)->mu(t) (supervisor), '
+                      'mu(t)->wrench(t) (controller), wrench(t)->odom(t+0.1) (simulator), all as received by the probe.',
+    'core_rtf': 'the paper mission in one process, no ROS: FleetWorld (clipping + LauvModel.rk4_substeps, 10 x 10 ms '
+                'per 0.1 s), hand points from the state with nu = nu_r + R^T V_c, NsbSupervisor.step at 10 Hz, '
+                'HandPositionController.command per step; parameters from paper_spiral.yaml through the same '
+                'translation the nodes get. Final formation/path error are the NSB outputs at the last step.',
+    'nsb_step_us': 'median NsbSupervisor.step for n vehicles on a 15 m grid (no COLAV, d_COLAV 10 m), straight '
+                   'path, no obstacles; the fleet moves as ideal double integrators between steps.',
+    'sim_step_us': 'median LauvModel.rk4_substeps(10 x 10 ms) for the whole fleet = one 0.1 s publish period of '
+                   'physics; sim_step_us_per_vehicle = that / n. Exponents: log-log least squares over n = 3..50.',
+    'lockstep_rtf_50': '50 vehicles in a 15 m grid formation on a straight path (10 controllers per process), '
+                       'through `fleet_mission run --no-record`; RTF from the passive /clock probe (the recorder '
+                       'is left out: its bag of 250 topics would dominate the run and the report takes minutes). '
+                       'The scenario carries one small cylinder 5 km behind the start because fleet_sim cannot '
+                       'start without obstacles (see bench_tools/scenarios.py).',
+    'realtime_latency_ms': 'paper mission in simulation.time_mode realtime (--no-record). A passive probe '
+                           'process (bench_tools.latency_probe) records CLOCK_MONOTONIC at receipt of /auv0/odom '
+                           'stamped t and of /auv0/wrench_cmd stamped t; latency = wrench receipt - odom receipt. '
+                           'That is state -> command as a third subscriber sees it, about what the simulator '
+                           'sees (both are subscribers of the same publishers on one host). In real time the '
+                           'controller answers each state at once with the latest mu, so the supervisor is not '
+                           'on this path; odom -> mu (the supervisor) is in details.realtime.latency.',
+    'cpu': 'details.<mission>.cpu: utime+stime of every node process from /proc between the simulator log lines '
+           '"simulating" and "end time" (includes the simulator start-up wait), per 0.1 s step; foreign_share = '
+           'CPU used by other processes on the machine / (nproc x wall).',
+}
+
+
+# ---------------------------------------------------------------------------- main
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(prog='fleet_mission.bench', description=__doc__.split('\n\n')[0])
+    parser.add_argument('--out', default='runs/bench', help='output folder (bench.json, bench.txt, work/)')
+    parser.add_argument('--quick', action='store_true', help='shorter missions, fewer repeats (~2 min)')
+    parser.add_argument('--only', default=None, help=f'comma-separated phases to run ({",".join(PHASES)})')
+    parser.add_argument('--wait-idle', type=float, default=0.0,
+                        help='before each ROS phase wait up to this many seconds for other work to stop')
+    args = parser.parse_args(argv)
+    cfg = QUICK if args.quick else FULL
+    phases = PHASES if not args.only else tuple(p.strip() for p in args.only.split(',') if p.strip())
+    unknown = [p for p in phases if p not in PHASES]
+    if unknown:
+        parser.error(f'unknown phases {unknown}; choose from {", ".join(PHASES)}')
+    out = Path(args.out).resolve()
+    work = out / 'work'
+    work.mkdir(parents=True, exist_ok=True)
+    root = bscn.repo_root()
+
+    def log(text):
+        print(text, file=sys.stderr, flush=True)
+
+    bench_t0 = time.monotonic()
+    machine = machine_info()
+    machine['mode'] = 'quick' if args.quick else 'full'
+    machine['foreign_load_at_start'] = round(foreign_load(1.0), 3)
+    res: dict = {'machine': machine, 'config': dict(cfg), 'phases': {}, 'details': {}, 'errors': {}}
+    details, errors = res['details'], res['errors']
+
+    def phase(name, fn, ros=True):
+        if name not in phases:
+            return None
+        if ros and args.wait_idle > 0:
+            wait_idle(args.wait_idle, log)
+        log(f'[{time.monotonic() - bench_t0:6.1f} s] {name} ...')
+        try:
+            with Phase(name) as ph:
+                value = fn()
+        except Exception as err:   # one phase failing must not lose the others
+            errors[name] = f'{type(err).__name__}: {err}'
+            log(f'  {name} failed: {errors[name]}')
+            return None
+        res['phases'][name] = ph.as_dict()
+        log(f'  {name}: {ph.wall_s:.1f} s' + (f' (other work {100 * ph.foreign_share:.0f} % of the machine)'
+                                               if ph.foreign_share > FOREIGN_WARN else ''))
+        return value
+
+    micro = phase('micro', lambda: run_micro(cfg, root), ros=False)
+    if micro:
+        details['micro'] = micro
+        res['nsb_step_us'] = {n: micro['nsb'][n]['median_us'] for n in NS}
+        res['sim_step_us'] = {n: micro['sim'][n]['median_us'] for n in NS}
+        res['sim_step_us_per_vehicle'] = {n: micro['sim'][n]['per_vehicle_us'] for n in NS}
+        res['nsb_growth_exponent'] = micro['nsb_growth_exponent']
+        res['sim_growth_exponent'] = micro['sim_growth_exponent']
+        if any(micro['nsb'][n]['colav_active'] for n in NS):
+            errors['micro'] = 'COLAV became active in the nsb micro benchmark (it should not)'
+
+    core = phase('core', lambda: run_core(cfg, root), ros=False)
+    if core:
+        details['core'] = core
+        res['core_rtf'] = core['rtf']
+        res['core_formation_error_final_m'] = core['formation_error_final_m']
+        res['core_path_error_final_m'] = core['path_error_final_m']
+
+    rt = phase('roundtrip', lambda: run_roundtrip(cfg, work))
+    if rt:
+        details['roundtrip'] = rt
+        res['bare_roundtrip_ms'] = rt['median_ms']
+        res['bare_roundtrip_ms_p99'] = rt['p99_ms']
+
+    scen_dir = work / 'scenarios'
+    lock = phase('lockstep', lambda: run_mission(
+        'paper_lockstep', bscn.paper_variant(scen_dir / 'paper_lockstep.yaml', cfg['paper_s'], root=root),
+        work, record=True, probe=False, probe_clock=False, duration_s=cfg['paper_s'], log=log))
+    if lock:
+        details['lockstep'] = lock
+        rtf = (lock.get('metrics') or {}).get('real_time_factor')
+        if lock['exit_code'] == 0 and rtf:
+            res['lockstep_rtf'] = rtf
+            res['lockstep_step_ms'] = 100.0 / rtf
+            if res.get('bare_roundtrip_ms'):
+                res['graph_overhead_ratio'] = res['lockstep_step_ms'] / (1.5 * res['bare_roundtrip_ms'])
+        else:
+            errors['lockstep'] = f'mission exit {lock["exit_code"]} ({lock.get("exit_reason")}), no RTF'
+
+    probe = phase('probe', lambda: run_mission(
+        'paper_lockstep_probe', bscn.paper_variant(scen_dir / 'paper_lockstep_probe.yaml', cfg['probe_s'],
+                                                   root=root),
+        work, record=False, probe=True, probe_clock=True, duration_s=cfg['probe_s'], log=log))
+    if probe:
+        details['probe'] = probe
+        if probe['exit_code'] != 0:
+            errors['probe'] = f'mission exit {probe["exit_code"]} ({probe.get("exit_reason")})'
+
+    n50 = cfg['fleet_n']
+    fleet = phase('fleet50', lambda: run_mission(
+        f'formation_{n50}', bscn.formation_scenario(scen_dir / f'formation_{n50}.yaml', n50, cfg['fleet_s'],
+                                                    controllers_per_process=10, root=root),
+        work, record=False, probe=True, probe_clock=True, duration_s=cfg['fleet_s'], log=log))
+    if fleet:
+        details['fleet50'] = fleet
+        if fleet['exit_code'] == 0 and 'clock' in fleet:
+            res['lockstep_rtf_50'] = fleet['clock']['rtf']
+        else:
+            errors['fleet50'] = f'mission exit {fleet["exit_code"]} ({fleet.get("exit_reason")}), ' \
+                                f'{"no /clock seen by the probe" if "clock" not in fleet else ""}'
+
+    real = phase('realtime', lambda: run_mission(
+        'paper_realtime', bscn.paper_variant(scen_dir / 'paper_realtime.yaml', cfg['realtime_s'], 'realtime',
+                                             root=root),
+        work, record=False, probe=True, probe_clock=False, duration_s=cfg['realtime_s'], log=log))
+    if real:
+        details['realtime'] = real
+        lat = (real.get('latency') or {}).get('odom_to_wrench_ms')
+        if lat:
+            res['realtime_latency_ms_p50'] = lat['p50']
+            res['realtime_latency_ms_p99'] = lat['p99']
+        else:
+            errors['realtime'] = f'no latency samples (mission exit {real["exit_code"]}, {real.get("exit_reason")})'
+
+    machine['loadavg_end'] = list(os.getloadavg())
+    machine['bench_wall_s'] = round(time.monotonic() - bench_t0, 1)
+    machine['date'] = datetime.datetime.now().astimezone().isoformat(timespec='seconds')
+    res['notes'] = dict(NOTES)
+    res['goals'] = {k: _goal(k, res.get(k) if '[' not in k else (res.get('nsb_step_us') or {}).get(50))
+                    for k in GOALS}
+    if not errors:
+        del res['errors']
+    table = build_table(res)
+    table.append('')
+    table.append(f'bench wall time {machine["bench_wall_s"]:.0f} s; figures in {out / "bench.json"}')
+    text = '\n'.join(table)
+    print(text)
+    (out / 'bench.txt').write_text(text + '\n')
+    (out / 'bench.json').write_text(json.dumps(res, indent=2, default=_json_default) + '\n')
+    return 0 if not res.get('errors') else 1
+
+
+def _json_default(value):
+    if isinstance(value, (np.floating, np.integer)):
+        return value.item()
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    raise TypeError(f'not JSON serializable: {type(value)}')
+
+
+if __name__ == '__main__':
+    sys.exit(main())
