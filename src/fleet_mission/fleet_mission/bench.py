@@ -8,11 +8,13 @@ figures with PASS/MISS; nothing is asserted. Phases (default order):
 
   micro      nsb_step_us, sim_step_us for n = 3, 10, 30, 50 (in process, no ROS)
   core       core_rtf: the paper mission closed in one process with the same core code
-  roundtrip  bare_roundtrip_ms: ping/echo between two plain rclpy processes
+  roundtrip  bare_roundtrip_ms: ping/echo between two plain rclpy processes (SingleThreadedExecutor)
+  roundtrip_events  the same with rclpy's EventsExecutor (what the nodes spin on), for comparison
   lockstep   lockstep_rtf: the paper mission through ``fleet_mission run`` (recorded; metrics.json)
   probe      the same mission without the recorder, watched by a passive probe: RTF and the
              per-hop latencies of one lockstep step (simulator -> supervisor -> controller -> simulator)
-  fleet50    lockstep_rtf_50: 50 vehicles in formation through the graph (controllers grouped)
+  fleet50    lockstep_rtf_50: 50 vehicles in formation through the graph (controllers grouped), no recorder
+  fleet50_recorded  the same with the recorder, as `make mission` would run it (full mode only, shorter)
   realtime   realtime_latency_ms_p50/p99: real-time mode, state stamp -> command, third observer
 
 While a mission runs, the bench reads its processes' CPU time from /proc (Linux), so it can say
@@ -41,12 +43,13 @@ from .bench_tools import scenarios as bscn
 from .processes import ProcessGroup, find_executable, reserve_domain_id, ros_environment
 
 NS = (3, 10, 30, 50)
-PHASES = ('micro', 'core', 'roundtrip', 'lockstep', 'probe', 'fleet50', 'realtime')
+PHASES = ('micro', 'core', 'roundtrip', 'roundtrip_events', 'lockstep', 'probe', 'fleet50', 'fleet50_recorded',
+          'realtime')
 
 FULL = dict(roundtrips=2000, roundtrip_warmup=200, paper_s=400.0, probe_s=400.0, core_s=400.0,
-            nsb_steps=300, sim_repeats=150, fleet_n=50, fleet_s=60.0, realtime_s=60.0)
+            nsb_steps=300, sim_repeats=150, fleet_n=50, fleet_s=60.0, fleet_rec_s=30.0, realtime_s=60.0)
 QUICK = dict(roundtrips=500, roundtrip_warmup=100, paper_s=60.0, probe_s=60.0, core_s=100.0,
-             nsb_steps=100, sim_repeats=50, fleet_n=50, fleet_s=10.0, realtime_s=20.0)
+             nsb_steps=100, sim_repeats=50, fleet_n=50, fleet_s=10.0, fleet_rec_s=0.0, realtime_s=20.0)
 
 # Goals (printed, never asserted).
 GOALS = {
@@ -137,6 +140,12 @@ def machine_info() -> dict:
         pass
     try:
         info['rmw'] = os.environ.get('RMW_IMPLEMENTATION') or 'rmw_fastrtps_cpp (default)'
+        try:
+            from fleet_common import spin as node_spin
+            info['node_executor'] = os.environ.get('AUV_FLEET_EXECUTOR') or \
+                f'{getattr(node_spin, "EXECUTORS", ("?",))[0]} (fleet_common.spin default)'
+        except ImportError:
+            info['node_executor'] = 'rclpy.spin (SingleThreadedExecutor)'
         info['loadavg_start'] = list(os.getloadavg())
     except OSError:
         pass
@@ -186,17 +195,18 @@ def run_core(cfg, root: Path) -> dict:
     return core_loop.core_mission(scenario, cfg['core_s'])
 
 
-def run_roundtrip(cfg, work: Path) -> dict:
-    out_file = work / 'roundtrip' / 'rtt.json'
+def run_roundtrip(cfg, work: Path, executor: str = 'single') -> dict:
+    out_file = work / 'roundtrip' / f'rtt_{executor}.json'
     if out_file.exists():
         out_file.unlink()
     with reserve_domain_id() as reservation:
         env = ros_environment(reservation.domain_id)
         with ProcessGroup(work / 'roundtrip', env) as group:
-            group.start('echo', [sys.executable, '-m', 'fleet_mission.bench_tools.pingpong', 'echo'])
-            ping = group.start('ping', [sys.executable, '-m', 'fleet_mission.bench_tools.pingpong', 'ping',
-                                        '--count', str(cfg['roundtrips']), '--warmup', str(cfg['roundtrip_warmup']),
-                                        '--out', str(out_file)])
+            group.start(f'echo_{executor}', [sys.executable, '-m', 'fleet_mission.bench_tools.pingpong', 'echo',
+                                             '--executor', executor])
+            ping = group.start(f'ping_{executor}', [
+                sys.executable, '-m', 'fleet_mission.bench_tools.pingpong', 'ping', '--executor', executor,
+                '--count', str(cfg['roundtrips']), '--warmup', str(cfg['roundtrip_warmup']), '--out', str(out_file)])
             try:
                 ping.popen.wait(60.0 + cfg['roundtrips'] * 0.05)
             except subprocess.TimeoutExpired:
@@ -246,6 +256,42 @@ def _summary(values: List[float]) -> Optional[dict]:
             'mean': float(v.mean()), 'count': int(v.size)}
 
 
+def _supervise(cli: subprocess.Popen, watcher: procwatch.TreeWatcher, duration_s: float, name: str, log,
+               after_end_s: float = 120.0, stall_s: float = 30.0) -> Optional[str]:
+    """Wait for ``fleet_mission run``; interrupt it (SIGINT: it still writes its outputs) when it hangs.
+
+    Hang = the simulator's CPU time stands still for ``stall_s`` between its start and end log lines
+    (a lockstep simulator works every step), or the command is still there ``after_end_s`` after the
+    simulator logged its end time, or an overall limit of 120 s + 4 x the mission's sim time."""
+    limit = time.monotonic() + 120.0 + 4.0 * duration_s
+    last_cpu, last_change = None, time.monotonic()
+    reason = None
+    while cli.poll() is None:
+        time.sleep(0.5)
+        now = time.monotonic()
+        snaps = watcher.snapshots
+        sim_cpu = sum(v for pid, v in list(watcher.last_cpu.items())
+                      if watcher.labels.get(pid, '').startswith('fleet_sim'))
+        if sim_cpu != last_cpu:
+            last_cpu, last_change = sim_cpu, now
+        if 'sim_ended' in snaps and now - snaps['sim_ended']['wall'] > after_end_s:
+            reason = f'still running {after_end_s:g} s after the simulator reached its end time'
+        elif 'sim_started' in snaps and 'sim_ended' not in snaps and now - last_change > stall_s:
+            reason = f'simulator CPU time stood still for {stall_s:g} s (stalled)'
+        elif now > limit:
+            reason = f'no end after {120.0 + 4.0 * duration_s:g} s'
+        if reason:
+            log(f'  {name}: {reason}; interrupting fleet_mission run')
+            cli.send_signal(signal.SIGINT)
+            try:
+                cli.wait(90.0)
+            except subprocess.TimeoutExpired:
+                cli.kill()
+                cli.wait()
+            break
+    return reason
+
+
 def run_mission(name: str, scenario_file: Path, work: Path, record: bool, probe: bool, probe_clock: bool,
                 duration_s: float, log) -> dict:
     """``fleet_mission run`` as a subprocess, watched from /proc, optionally with the latency probe."""
@@ -279,17 +325,9 @@ def run_mission(name: str, scenario_file: Path, work: Path, record: bool, probe:
         'sim_started': procwatch.log_contains(sim_log, 'simulating '),
         'sim_ended': procwatch.log_contains(sim_log, 'end time ')}, on_domain=start_probe if probe else None)
     watcher.start()
-    timeout = 30.0 * duration_s + 600.0
+    interrupted = None
     try:
-        cli.wait(timeout)
-    except subprocess.TimeoutExpired:
-        log(f'  {name}: no end after {timeout:g} s; interrupting it')
-        cli.send_signal(signal.SIGINT)
-        try:
-            cli.wait(60.0)
-        except subprocess.TimeoutExpired:
-            cli.kill()
-            cli.wait()
+        interrupted = _supervise(cli, watcher, duration_s, name, log)
     except KeyboardInterrupt:
         cli.send_signal(signal.SIGINT)
         cli.wait(60.0)
@@ -301,6 +339,9 @@ def run_mission(name: str, scenario_file: Path, work: Path, record: bool, probe:
     wall_total = time.monotonic() - t0
     result: dict = {'exit_code': cli.returncode, 'command_wall_s': wall_total, 'record': record,
                     'mission_dir': str(mission_dir), 'sim_duration_s': duration_s}
+    result['sim_reached_end'] = 'sim_ended' in watcher.snapshots
+    if interrupted:
+        result['bench_interrupted'] = interrupted
     mission_file = mission_dir / 'mission.json'
     if mission_file.is_file():
         mission = json.loads(mission_file.read_text())
@@ -378,12 +419,25 @@ def build_table(res: dict) -> List[str]:
     lines.append('')
     row('bare_roundtrip_ms (median)', res.get('bare_roundtrip_ms'), 'ms')
     row('bare_roundtrip_ms_p99', res.get('bare_roundtrip_ms_p99'), 'ms')
+    ev = res.get('details', {}).get('roundtrip_events')
+    if ev:
+        row('  (EventsExecutor: median)', ev['median_ms'], 'ms')
+        row('  (EventsExecutor: p99)', ev['p99_ms'], 'ms')
     row('lockstep_rtf', res.get('lockstep_rtf'), 'x')
     row('lockstep_step_ms', res.get('lockstep_step_ms'), 'ms')
     row('graph_overhead_ratio', res.get('graph_overhead_ratio'), '')
+    if res.get('details', {}).get('graph_overhead_ratio_vs_events_roundtrip'):
+        row('  (vs EventsExecutor round trip)', res['details']['graph_overhead_ratio_vs_events_roundtrip'], '')
     row('core_rtf', res.get('core_rtf'), 'x')
-    row('core final formation error', res.get('core_formation_error_final_m'), 'm')
-    row('core final path error', res.get('core_path_error_final_m'), 'm')
+    core_s = res.get('config', {}).get('core_s') or 0
+    for label, key in (('core final formation error', 'core_formation_error_final_m'),
+                       ('core final path error', 'core_path_error_final_m')):
+        value = res.get(key)
+        row(label, value, 'm', 'x')
+        if value is not None and core_s >= 400:
+            lines[-1] += f'sanity < 0.05 m: {"ok" if value < 0.05 else "NOT OK"}'
+        elif value is not None:
+            lines[-1] += f'(at t = {core_s:g} s, not converged yet; the check needs the 400 s mission)'
     for key, unit in (('nsb_step_us', 'us'), ('sim_step_us', 'us'), ('sim_step_us_per_vehicle', 'us/veh')):
         values = res.get(key) or {}
         for n in NS:
@@ -396,7 +450,7 @@ def build_table(res: dict) -> List[str]:
     d = res.get('details', {})
     lines.append('')
     lines.append('where the time goes')
-    for name in ('lockstep', 'probe', 'fleet50', 'realtime'):
+    for name in ('lockstep', 'probe', 'fleet50', 'fleet50_recorded', 'realtime'):
         mission = d.get(name)
         if not mission:
             continue
@@ -407,14 +461,23 @@ def build_table(res: dict) -> List[str]:
         if mission.get('metrics', {}).get('real_time_factor'):
             head += f', RTF by recorder {mission["metrics"]["real_time_factor"]:.2f}'
         lines.append(head)
+        met = mission.get('metrics') or {}
+        if met.get('formation_error_final_m') is not None:
+            core = d.get('core') or {}
+            same = core.get('sim_time_s') == met.get('sim_time_s')
+            lines.append(f'    graph final formation / path error {met["formation_error_final_m"]:.2e} / '
+                         f'{met["path_error_final_m"]:.2e} m' +
+                         (f' (core loop, same mission: {core["formation_error_final_m"]:.2e} / '
+                          f'{core["path_error_final_m"]:.2e} m)' if same and core else ''))
         if cpu:
             parts = ', '.join(f'{k} {v:.2f}' for k, v in cpu['cpu_ms_per_step'].items())
             lines.append(f'    CPU ms per 0.1 s step: {parts}')
             lines.append(f'    mission used {100 * cpu["machine_share_used_by_mission"]:.0f} % of the machine; '
                          f'other work {100 * cpu["foreign_share"]:.0f} %')
         lat = mission.get('latency') or {}
-        hops = [(k, lat.get(k)) for k in ('odom_to_mu_ms', 'mu_to_wrench_ms', 'wrench_to_next_odom_ms',
-                                          'odom_to_wrench_ms')]
+        keys = ('odom_to_mu_ms', 'odom_to_wrench_ms') if name == 'realtime' else \
+            ('odom_to_mu_ms', 'mu_to_wrench_ms', 'wrench_to_next_odom_ms', 'odom_to_wrench_ms')
+        hops = [(k, lat.get(k)) for k in keys]
         hops = [f'{k[:-3]} p50 {v["p50"]:.2f} / p99 {v["p99"]:.2f} ms' for k, v in hops if v]
         if hops:
             lines.append('    auv0 hops (probe): ' + '; '.join(hops))
@@ -431,8 +494,9 @@ def build_table(res: dict) -> List[str]:
         lines.append('')
         lines.append('WARNING: other work used more than 10 % of the machine during: ' + ', '.join(warn) +
                      '; those figures are disturbed (see phases in bench.json).')
-    errors = res.get('errors') or {}
-    for k, v in errors.items():
+    for k, v in (res.get('warnings') or {}).items():
+        lines.append(f'WARNING in phase {k}: {v}')
+    for k, v in (res.get('errors') or {}).items():
         lines.append(f'ERROR in phase {k}: {v}')
     return lines
 
@@ -441,6 +505,9 @@ NOTES = {
     'bare_roundtrip_ms': 'median publish -> reply-callback time of geometry_msgs/AccelStamped between two plain '
                          'rclpy processes (fleet_mission.bench_tools.pingpong ping/echo, own ROS domain id, '
                          'SingleThreadedExecutor spin_once, reliable keep-last 10) after warm-up; p99 alongside.',
+    'bare_roundtrip_ms_events': 'details.roundtrip_events: the same ping/echo with rclpy.experimental.EventsExecutor '
+                                '(the executor fleet_common.spin gives the nodes); '
+                                'details.graph_overhead_ratio_vs_events_roundtrip uses it as the floor instead.',
     'lockstep_rtf': 'paper_spiral through `fleet_mission run` (recorder on): metrics.json real_time_factor = sim '
                     'span / wall span of the recorded state messages. lockstep_step_ms = 100 / lockstep_rtf '
                     '(wall ms per 0.1 s step). graph_overhead_ratio = lockstep_step_ms / (1.5 x bare_roundtrip_ms): '
@@ -458,10 +525,10 @@ NOTES = {
     'sim_step_us': 'median LauvModel.rk4_substeps(10 x 10 ms) for the whole fleet = one 0.1 s publish period of '
                    'physics; sim_step_us_per_vehicle = that / n. Exponents: log-log least squares over n = 3..50.',
     'lockstep_rtf_50': '50 vehicles in a 15 m grid formation on a straight path (10 controllers per process), '
-                       'through `fleet_mission run --no-record`; RTF from the passive /clock probe (the recorder '
-                       'is left out: its bag of 250 topics would dominate the run and the report takes minutes). '
-                       'The scenario carries one small cylinder 5 km behind the start because fleet_sim cannot '
-                       'start without obstacles (see bench_tools/scenarios.py).',
+                       'through `fleet_mission run --no-record`; RTF from the passive /clock probe, so the figure '
+                       'is the control graph of DESIGN section 1 alone. details.fleet50_recorded (full mode, '
+                       'shorter) is the same mission with the recorder (250 topics), RTF from its metrics.json. '
+                       'No obstacles; spacing 15 m > d_COLAV, so neither COLAV nor obstacle avoidance is active.',
     'realtime_latency_ms': 'paper mission in simulation.time_mode realtime (--no-record). A passive probe '
                            'process (bench_tools.latency_probe) records CLOCK_MONOTONIC at receipt of /auv0/odom '
                            'stamped t and of /auv0/wrench_cmd stamped t; latency = wrench receipt - odom receipt. '
@@ -469,6 +536,9 @@ NOTES = {
                            'sees (both are subscribers of the same publishers on one host). In real time the '
                            'controller answers each state at once with the latest mu, so the supervisor is not '
                            'on this path; odom -> mu (the supervisor) is in details.realtime.latency.',
+    'disturbance': 'phases.<phase>.foreign_share = CPU time used by other processes on the machine during the '
+                   'phase / (nproc x wall time). Above 0.10 the table warns: the machine is shared, figures of that '
+                   'phase are slower than this code on an idle machine. --wait-idle S waits for a quiet machine.',
     'cpu': 'details.<mission>.cpu: utime+stime of every node process from /proc between the simulator log lines '
            '"simulating" and "end time" (includes the simulator start-up wait), per 0.1 s step; foreign_share = '
            'CPU used by other processes on the machine / (nproc x wall).',
@@ -501,8 +571,9 @@ def main(argv=None) -> int:
     machine = machine_info()
     machine['mode'] = 'quick' if args.quick else 'full'
     machine['foreign_load_at_start'] = round(foreign_load(1.0), 3)
-    res: dict = {'machine': machine, 'config': dict(cfg), 'phases': {}, 'details': {}, 'errors': {}}
-    details, errors = res['details'], res['errors']
+    res: dict = {'machine': machine, 'config': dict(cfg), 'phases': {}, 'details': {}, 'errors': {},
+                 'warnings': {}}
+    details, errors, warnings = res['details'], res['errors'], res['warnings']
 
     def phase(name, fn, ros=True):
         if name not in phases:
@@ -540,7 +611,10 @@ def main(argv=None) -> int:
         res['core_formation_error_final_m'] = core['formation_error_final_m']
         res['core_path_error_final_m'] = core['path_error_final_m']
 
-    rt = phase('roundtrip', lambda: run_roundtrip(cfg, work))
+    rt = phase('roundtrip', lambda: run_roundtrip(cfg, work, 'single'))
+    rt_events = phase('roundtrip_events', lambda: run_roundtrip(cfg, work, 'events'))
+    if rt_events:
+        details['roundtrip_events'] = rt_events
     if rt:
         details['roundtrip'] = rt
         res['bare_roundtrip_ms'] = rt['median_ms']
@@ -553,13 +627,18 @@ def main(argv=None) -> int:
     if lock:
         details['lockstep'] = lock
         rtf = (lock.get('metrics') or {}).get('real_time_factor')
-        if lock['exit_code'] == 0 and rtf:
+        if rtf and lock['sim_reached_end']:
             res['lockstep_rtf'] = rtf
             res['lockstep_step_ms'] = 100.0 / rtf
             if res.get('bare_roundtrip_ms'):
                 res['graph_overhead_ratio'] = res['lockstep_step_ms'] / (1.5 * res['bare_roundtrip_ms'])
-        else:
-            errors['lockstep'] = f'mission exit {lock["exit_code"]} ({lock.get("exit_reason")}), no RTF'
+            if rt_events:
+                details['graph_overhead_ratio_vs_events_roundtrip'] = \
+                    res['lockstep_step_ms'] / (1.5 * rt_events['median_ms'])
+        if lock['exit_code'] != 0 or not rtf:
+            errors['lockstep'] = f'mission exit {lock["exit_code"]} ({lock.get("exit_reason")})' + \
+                (f'; bench: {lock["bench_interrupted"]}' if lock.get('bench_interrupted') else '') + \
+                ('' if rtf else '; no RTF')
 
     probe = phase('probe', lambda: run_mission(
         'paper_lockstep_probe', bscn.paper_variant(scen_dir / 'paper_lockstep_probe.yaml', cfg['probe_s'],
@@ -568,7 +647,8 @@ def main(argv=None) -> int:
     if probe:
         details['probe'] = probe
         if probe['exit_code'] != 0:
-            errors['probe'] = f'mission exit {probe["exit_code"]} ({probe.get("exit_reason")})'
+            errors['probe'] = f'mission exit {probe["exit_code"]} ({probe.get("exit_reason")})' + \
+                (f'; bench: {probe["bench_interrupted"]}' if probe.get('bench_interrupted') else '')
 
     n50 = cfg['fleet_n']
     fleet = phase('fleet50', lambda: run_mission(
@@ -577,24 +657,53 @@ def main(argv=None) -> int:
         work, record=False, probe=True, probe_clock=True, duration_s=cfg['fleet_s'], log=log))
     if fleet:
         details['fleet50'] = fleet
-        if fleet['exit_code'] == 0 and 'clock' in fleet:
+        if 'clock' in fleet and fleet['sim_reached_end']:
             res['lockstep_rtf_50'] = fleet['clock']['rtf']
-        else:
-            errors['fleet50'] = f'mission exit {fleet["exit_code"]} ({fleet.get("exit_reason")}), ' \
-                                f'{"no /clock seen by the probe" if "clock" not in fleet else ""}'
+        if fleet['exit_code'] != 0 or 'clock' not in fleet:
+            errors['fleet50'] = f'mission exit {fleet["exit_code"]} ({fleet.get("exit_reason")})' + \
+                (f'; bench: {fleet["bench_interrupted"]}' if fleet.get('bench_interrupted') else '') + \
+                ('' if 'clock' in fleet else '; no /clock seen by the probe')
 
-    real = phase('realtime', lambda: run_mission(
-        'paper_realtime', bscn.paper_variant(scen_dir / 'paper_realtime.yaml', cfg['realtime_s'], 'realtime',
-                                             root=root),
-        work, record=False, probe=True, probe_clock=False, duration_s=cfg['realtime_s'], log=log))
+    if cfg['fleet_rec_s'] > 0:
+        fleet_rec = phase('fleet50_recorded', lambda: run_mission(
+            f'formation_{n50}_recorded', bscn.formation_scenario(
+                scen_dir / f'formation_{n50}_recorded.yaml', n50, cfg['fleet_rec_s'], controllers_per_process=10,
+                root=root),
+            work, record=True, probe=False, probe_clock=False, duration_s=cfg['fleet_rec_s'], log=log))
+        if fleet_rec:
+            details['fleet50_recorded'] = fleet_rec
+            if fleet_rec['exit_code'] != 0:
+                warnings['fleet50_recorded'] = f'mission exit {fleet_rec["exit_code"]} ' \
+                                               f'({fleet_rec.get("exit_reason")})'
+
+    def realtime_with_retry():
+        # One retry: a failed attempt is reported (warnings.realtime, details.realtime.failed_attempts; its
+        # logs stay in work/missions/paper_realtime), not hidden.
+        failed = []
+        for attempt in range(2):
+            r = run_mission('paper_realtime' + ('_retry' if attempt else ''), bscn.paper_variant(scen_dir / 'paper_realtime.yaml', cfg['realtime_s'],
+                                                                 'realtime', root=root),
+                            work, record=False, probe=True, probe_clock=False, duration_s=cfg['realtime_s'], log=log)
+            if r['exit_code'] == 0 and r.get('sim_reached_end'):
+                break
+            failed.append({k: r.get(k) for k in ('exit_code', 'exit_reason', 'bench_interrupted', 'cli_log_tail')})
+            log(f'  realtime attempt {attempt + 1} failed: {r.get("exit_reason")}')
+        r['failed_attempts'] = failed
+        return r
+
+    real = phase('realtime', realtime_with_retry)
     if real:
         details['realtime'] = real
         lat = (real.get('latency') or {}).get('odom_to_wrench_ms')
-        if lat:
+        if real['failed_attempts']:
+            warnings['realtime'] = f'{len(real["failed_attempts"])} failed attempt(s): ' + \
+                '; '.join(str(f.get('exit_reason')) for f in real['failed_attempts'])
+        if lat and real['exit_code'] == 0:
             res['realtime_latency_ms_p50'] = lat['p50']
             res['realtime_latency_ms_p99'] = lat['p99']
-        else:
-            errors['realtime'] = f'no latency samples (mission exit {real["exit_code"]}, {real.get("exit_reason")})'
+        elif not lat:
+            errors['realtime'] = (errors.get('realtime', '') + f'; no latency samples (mission exit '
+                                  f'{real["exit_code"]}, {real.get("exit_reason")})').lstrip('; ')
 
     machine['loadavg_end'] = list(os.getloadavg())
     machine['bench_wall_s'] = round(time.monotonic() - bench_t0, 1)
@@ -602,8 +711,9 @@ def main(argv=None) -> int:
     res['notes'] = dict(NOTES)
     res['goals'] = {k: _goal(k, res.get(k) if '[' not in k else (res.get('nsb_step_us') or {}).get(50))
                     for k in GOALS}
-    if not errors:
-        del res['errors']
+    for key in ('errors', 'warnings'):
+        if not res[key]:
+            del res[key]
     table = build_table(res)
     table.append('')
     table.append(f'bench wall time {machine["bench_wall_s"]:.0f} s; figures in {out / "bench.json"}')

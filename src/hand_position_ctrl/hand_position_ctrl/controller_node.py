@@ -92,8 +92,8 @@ class HandPositionControllerNode(Node):
         self.water = None          # (t_ns, nu_r, omega)
         self.mu = None             # (t_ns, mu)
         self.answered_ns = None
-        self.state_arrival_wall = None
-        self.last_state_wall = time.monotonic()
+        # Wall times of the last state: the staleness timeout starts with the first state.
+        self.state_arrival_wall = self.last_state_wall = time.monotonic()
         self.in_failsafe = False
         self.mu_absent = False
         self.failsafe_count = 0

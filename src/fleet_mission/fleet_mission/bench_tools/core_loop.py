@@ -132,8 +132,8 @@ def nsb_step_us(n: int, steps: int = 200, warmup: int = 20, spacing_m: float = 1
         colav = colav or out.colav_active
         p = p + v * dt + 0.5 * out.mu_ned * dt * dt
         v = v + out.mu_ned * dt
-    return {'median_us': _median_us(samples), 'p90_us': float(np.percentile(samples, 90)) * 1e6,
-            'colav_active': bool(colav), 'steps': steps}
+    return {'median_us': _median_us(samples), 'min_us': float(np.min(samples)) * 1e6,
+            'p90_us': float(np.percentile(samples, 90)) * 1e6, 'colav_active': bool(colav), 'steps': steps}
 
 
 def sim_step_us(n: int, model: LauvModel, repeats: int = 100, warmup: int = 10,
@@ -153,7 +153,8 @@ def sim_step_us(n: int, model: LauvModel, repeats: int = 100, warmup: int = 10,
         if k >= warmup:
             samples.append(t1 - t0)
     med = _median_us(samples)
-    return {'median_us': med, 'per_vehicle_us': med / n, 'repeats': repeats}
+    return {'median_us': med, 'per_vehicle_us': med / n, 'min_us': float(np.min(samples)) * 1e6,
+            'repeats': repeats}
 
 
 def hand_command_us(model: LauvModel, n: int = 1, repeats: int = 500) -> float:

@@ -7,6 +7,7 @@
 ``ping`` publishes one message, spins a SingleThreadedExecutor until the reply with the
 same sequence number arrives, and records publish -> reply-callback time (perf_counter).
 QoS is the suite's command QoS (reliable, keep-last 10), i.e. what the lockstep hops use.
+``--executor events`` uses rclpy's experimental EventsExecutor instead (what the nodes spin on).
 Run both with the same ROS_DOMAIN_ID (the bench gives them one of their own).
 """
 from __future__ import annotations
@@ -25,6 +26,8 @@ def main(argv=None) -> int:
     parser.add_argument('--reply-timeout', type=float, default=1.0, help='[s] before a ping counts as lost')
     parser.add_argument('--match-timeout', type=float, default=30.0, help='[s] to wait for the echo')
     parser.add_argument('--out', help='ping: JSON result file')
+    parser.add_argument('--executor', choices=('single', 'events'), default='single',
+                        help="rclpy SingleThreadedExecutor (default) or the experimental EventsExecutor")
     args = parser.parse_args(argv)
 
     import rclpy
@@ -34,13 +37,18 @@ def main(argv=None) -> int:
 
     rclpy.init()
     node = rclpy.create_node(f'bench_{args.role}')
-    executor = SingleThreadedExecutor()
+    if args.executor == 'events':
+        from rclpy.experimental import EventsExecutor
+        executor = EventsExecutor()
+    else:
+        executor = SingleThreadedExecutor()
     executor.add_node(node)
     try:
         if args.role == 'echo':
             pub = node.create_publisher(AccelStamped, '/bench/pong', COMMAND_QOS)
             node.create_subscription(AccelStamped, '/bench/ping', pub.publish, COMMAND_QOS)
-            executor.spin()
+            while rclpy.ok():      # spin_once loop: EventsExecutor.spin() does not return on shutdown
+                executor.spin_once(timeout_sec=0.2)
             return 0
 
         reply = {'seq': -1, 't_ns': 0}

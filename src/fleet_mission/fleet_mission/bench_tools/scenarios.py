@@ -52,20 +52,19 @@ def grid_offsets(n: int, spacing_m: float = 15.0) -> np.ndarray:
     return pts
 
 
-# fleet_sim (auv_fleet_sim/sim_node.py) cannot start without obstacles today: it declares
-# obstacles.* as typed parameters without a default and get_parameter() then raises
-# ParameterUninitializedException. Until that is fixed, the formation mission carries one
-# small cylinder 5 km behind the start: the fleet moves away from it, so it is never inside
-# the collision cone and obstacle avoidance stays inactive (the bench checks that).
+# Older fleet_sim versions could not start without obstacles (obstacles.* typed parameters without a
+# default: get_parameter() raised ParameterUninitializedException). far_obstacle=True gives the
+# formation mission one small cylinder 5 km behind the start instead: the fleet moves away from it,
+# so it is never inside the collision cone and obstacle avoidance stays inactive.
 FAR_OBSTACLE = {'id': 'far_behind', 'position_ned': [-5000.0, 0.0, 0.0], 'radius_m': 1.0,
                 'avoidance_radius_m': 2.0}
 
 
 def formation_scenario(out_file: Path, n: int, duration_s: float, controllers_per_process: int = 10,
                        spacing_m: float = 15.0, root: Optional[Path] = None,
-                       far_obstacle: bool = True) -> Path:
+                       far_obstacle: bool = False) -> Path:
     """n vehicles in a grid formation (spacing > d_COLAV: no COLAV) on a straight path, starting in
-    their slots at cruise speed; no obstacle on the way (see FAR_OBSTACLE)."""
+    their slots at cruise speed; no obstacles (or only FAR_OBSTACLE)."""
     root = root or repo_root()
     offsets = grid_offsets(n, spacing_m)
     data = {
