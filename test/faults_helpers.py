@@ -5,13 +5,11 @@ from __future__ import annotations
 
 import json
 import os
-import re
 import subprocess
 import time
 from pathlib import Path
 from typing import Dict, List, Optional
 
-import numpy as np
 import yaml
 
 from harness import NOMINAL, REPO, make_node, params_file, spin_until
@@ -38,8 +36,8 @@ def paper_data(**changes) -> dict:
     return data
 
 
-def scenario_file(tmp_path: Path, name: str = 'scenario.yaml', **changes) -> Path:
-    path = tmp_path / name
+def scenario_file(tmp_path: Path, file_name: str = 'scenario.yaml', **changes) -> Path:
+    path = tmp_path / file_name
     path.write_text(yaml.safe_dump(paper_data(**changes), sort_keys=False))
     return path
 
@@ -102,9 +100,9 @@ def warning_lines(log_path: Path, text: str) -> List[str]:
             if 'WARN' in line and text in line]
 
 
-def set_parameter(context, node, service: str, name: str, value, timeout_s: float = 10.0):
-    """Set one parameter through the standard SetParameters service; -> SetParametersResult."""
-    import rclpy
+def set_parameter(executor, node, service: str, name: str, value, timeout_s: float = 10.0):
+    """Set one parameter through the standard SetParameters service, spinning `executor` (the
+    one `node` is in); -> SetParametersResult."""
     from rcl_interfaces.srv import SetParameters
     from rclpy.parameter import Parameter
     client = node.create_client(SetParameters, service)
@@ -117,13 +115,7 @@ def set_parameter(context, node, service: str, name: str, value, timeout_s: floa
             param = Parameter(name, value=value)
         request.parameters = [param.to_parameter_msg()]
         future = client.call_async(request)
-        executor = rclpy.executors.SingleThreadedExecutor(context=context)
-        executor.add_node(node)
-        try:
-            executor.spin_until_future_complete(future, timeout_sec=timeout_s)
-        finally:
-            executor.remove_node(node)
-            executor.shutdown()
+        executor.spin_until_future_complete(future, timeout_sec=timeout_s)
         assert future.done(), f'{service}: no answer in {timeout_s} s'
         return future.result().results[0]
     finally:
@@ -157,15 +149,20 @@ def fleet_mission_popen(scenario: Path, out: Path, env=None) -> subprocess.Popen
                             text=True, env=env)
 
 
-def wait_for_text(path: Path, text: str, timeout_s: float, proc: Optional[subprocess.Popen] = None) -> bool:
-    deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline:
-        if path.exists() and text in path.read_text(errors='replace'):
-            return True
-        if proc is not None and proc.poll() is not None:
-            break
-        time.sleep(0.1)
-    return path.exists() and text in path.read_text(errors='replace')
+def finish(proc: subprocess.Popen, timeout_s: float):
+    """communicate() with a `fleet_mission run`; past the timeout, Ctrl-C it (it then stops its
+    nodes and writes what it has), and only then kill it. -> (stdout, stderr)"""
+    import signal
+    try:
+        return proc.communicate(timeout=timeout_s)
+    except subprocess.TimeoutExpired:
+        proc.send_signal(signal.SIGINT)
+        try:
+            stdout, stderr = proc.communicate(timeout=60)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            stdout, stderr = proc.communicate()
+        return stdout, stderr + f'\n[test] fleet_mission run did not finish within {timeout_s} s; interrupted'
 
 
 def child_pid_with_arg(parent_pid: int, needle: str) -> Optional[int]:
@@ -188,3 +185,111 @@ def child_pid_with_arg(parent_pid: int, needle: str) -> Optional[int]:
 
 def mission_json(out: Path) -> dict:
     return json.loads((out / 'mission.json').read_text())
+
+
+# ---------------------------------------------------------------------------------------------- a mission on a known domain
+class MissionDomain:
+    """Make `fleet_mission run` use a given (already reserved) ROS domain id, so that the test
+    process can join the mission's graph: the orchestrator reserves ids with lock files in
+    AUV_FLEET_LOCK_DIR; in a private lock folder every other id is held here."""
+
+    def __init__(self, domain_id: int, lock_dir: Path):
+        import fcntl
+        from fleet_mission.processes import DOMAIN_ID_RANGE
+        lock_dir.mkdir(parents=True, exist_ok=True)
+        self._files = []
+        for other in DOMAIN_ID_RANGE:
+            if other == domain_id:
+                continue
+            handle = open(lock_dir / f'domain-{other}.lock', 'w')
+            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            self._files.append(handle)
+        self.env = dict(os.environ, AUV_FLEET_LOCK_DIR=str(lock_dir))
+
+    def close(self):
+        for handle in self._files:
+            handle.close()
+        self._files = []
+
+
+# ---------------------------------------------------------------------------------------------- the graph, assembled here
+class Graph:
+    """Recorder, supervisor, one controller process per vehicle and the simulator, started
+    with `procs` and the parameters fleet_mission.scenario generates (as `fleet_mission run`
+    does), plus an in-test node following /clock (tests may subscribe more with .node)."""
+
+    def __init__(self, procs, context, tmp_path: Path, **changes):
+        from fleet_mission import scenario as scn
+        self.procs = procs
+        self.scenario = scn.load(scenario_file(tmp_path, **changes))
+        self.names = list(self.scenario.vehicle_names)
+        params = tmp_path / 'params'
+        params.mkdir()
+        self.sim_params = scn.write_params_file(params / 'fleet_sim.yaml', scn.simulator_parameters(self.scenario),
+                                                False)
+        self.ctrl_params = scn.write_params_file(params / 'hand_position_controller.yaml',
+                                                 scn.controller_parameters(self.scenario), True)
+        self.sup_params = scn.write_params_file(params / 'nsb_supervisor.yaml',
+                                                scn.supervisor_parameters(self.scenario), True)
+        self.bag = tmp_path / 'bag'
+        self.node, self.executor = make_node(context, 'fault_watcher')
+        self.clock: List[float] = []
+        from rosgraph_msgs.msg import Clock
+        from rclpy.qos import QoSProfile, ReliabilityPolicy
+        self.node.create_subscription(Clock, '/clock', lambda m: self.clock.append(
+            m.clock.sec + m.clock.nanosec * 1e-9), QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE))
+        self.recorder = self.supervisor = self.sim = None
+        self.controllers: Dict[str, object] = {}
+
+    @property
+    def processes(self):
+        return [p for p in [self.recorder, self.supervisor, *self.controllers.values(), self.sim] if p]
+
+    def start(self):
+        import sys
+        from fleet_mission.cli import _vehicle_topics
+        self.recorder = self.procs.start('recorder', [sys.executable, '-m', 'fleet_mission.recorder', '--out',
+                                                      str(self.bag), '--topics', *_vehicle_topics(self.names)])
+        self.supervisor = self.procs.start_node('nsb_supervisor', 'nsb_controller', 'nsb_supervisor',
+                                                ['--params-file', str(self.sup_params)])
+        for name in self.names:
+            self.controllers[name] = self.procs.start_node(
+                f'hand_position_controller_{name}', 'hand_position_ctrl', 'hand_position_controller',
+                ['--params-file', str(self.ctrl_params), '-r', f'__ns:=/{name}'])
+        expected = ['/fleet_recorder', '/nsb_supervisor'] + [f'/{n}/hand_position_controller' for n in self.names]
+
+        def present():
+            names = {f'{ns.rstrip("/")}/{n}' for n, ns in self.node.get_node_names_and_namespaces()}
+            return all(e in names for e in expected)
+        assert spin_until(self.executor, present, 60, step_s=0.1, watch=self.processes), \
+            '\n'.join(p.log_tail() for p in self.processes)
+        self.sim = self.start_sim('fleet_sim')
+
+    def start_sim(self, name: str):
+        self.sim = self.procs.start_node(name, 'auv_fleet_sim', 'fleet_sim', ['--params-file', str(self.sim_params)])
+        return self.sim
+
+    def spin_until(self, predicate, timeout_s: float) -> bool:
+        alive = [p for p in self.processes if p.poll() is None]   # a process dying meanwhile ends the wait
+        return spin_until(self.executor, predicate, timeout_s, step_s=0.05, watch=alive)
+
+    def run_for(self, seconds: float, timeout_s: float = 60.0) -> bool:
+        """Until `seconds` of sim time passed from the newest /clock seen (or the first one to come).
+        Pacing is relative on purpose: discovery of a just started simulator can take seconds of
+        wall time on a loaded machine, so the first clock value seen here may be well past 0."""
+        if not self.clock and not self.spin_until(lambda: self.clock, timeout_s):
+            return False
+        start = self.clock[-1]
+        return self.spin_until(lambda: self.clock[-1] >= start + seconds, timeout_s)
+
+    def dead(self):
+        """{name: exit code} of the processes that are no longer running."""
+        return {p.name: p.poll() for p in self.processes if p.poll() is not None}
+
+    def stop_recorder(self):
+        """Stop everything else, then the recorder (it closes the bag)."""
+        for proc in self.processes:
+            if proc is not self.recorder and proc.poll() is None:
+                self.procs.stop(proc)
+        time.sleep(1.0)      # let the recorder catch up with what is in flight
+        self.procs.stop(self.recorder, timeout_s=10.0)

@@ -22,7 +22,7 @@ NAN, INF = float('nan'), float('inf')
 
 # ---------------------------------------------------------------------------------------------- simulator
 def bad_wrenches(t_ns):
-    """(kind, vehicle topic owner, tau, frame, stamp) for /auv0/wrench_cmd: every one must be rejected."""
+    """(kind, tau, frame_id, stamp) for /auv0/wrench_cmd: every one must be rejected."""
     good = [5.0, 0.1, -0.1]
     return [
         ('nan thrust', [NAN, 0.1, -0.1], 'auv0/base_link_frd', t_ns),
@@ -59,7 +59,8 @@ def run_sim(procs, context, tmp_path, name, steps, inject_bad):
     sent_bad, cycle = 0, 0
     for k in range(steps):
         t_ns = k * DT_NS
-        assert spin_until(executor, lambda: all(t_ns in log.by_vehicle.get(v, {}) for v in names), 20,
+        # (the simulator starts once it sees both command publishers: up to its 30 s startup timeout)
+        assert spin_until(executor, lambda: all(t_ns in log.by_vehicle.get(v, {}) for v in names), 45,
                           watch=[sim]), f'no state at {t_ns}: {sim.log_tail()}'
         if inject_bad and 5 <= k < 15:
             for _ in range(5):

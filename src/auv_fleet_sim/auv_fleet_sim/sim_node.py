@@ -26,6 +26,7 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import TwistStamped, WrenchStamped
@@ -84,7 +85,11 @@ class FleetSimNode(Node):
         self.muted = set(self._array('faults.mute_odometry'))
 
         # Publishers and subscriptions, per vehicle namespace, built in a loop.
-        self.clock_pub = self.create_publisher(ClockMsg, '/clock', 10)
+        # /clock keeps its last samples for late joiners (transient local; volatile readers, e.g.
+        # use_sim_time nodes, are unaffected): an observer that matches the simulator only after
+        # end_time_s (discovery can take seconds on a loaded machine) still learns the end.
+        self.clock_pub = self.create_publisher(ClockMsg, '/clock', QoSProfile(
+            depth=10, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL))
         self.obstacle_pub = self.create_publisher(ObstacleTrackArray, '/obstacles', LATCHED_QOS)
         self.diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
         self.odom_pubs, self.water_pubs = [], []

@@ -80,7 +80,7 @@ class Monitor:
         os.environ['ROS_DOMAIN_ID'] = str(domain_id)
         os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
         import rclpy
-        from rclpy.qos import QoSProfile, ReliabilityPolicy
+        from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
         from rosgraph_msgs.msg import Clock
         from fleet_msgs.msg import FleetStatus
         self.rclpy = rclpy
@@ -92,7 +92,10 @@ class Monitor:
         self.sim_time_s = None
         self.status = None
         qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
-        self.node.create_subscription(Clock, '/clock', self._on_clock, qos)
+        # Transient local: the simulator's last /clock arrives even if it is matched only after the
+        # end (it then publishes nothing more; waiting for the wall timeout would fail the mission).
+        self.node.create_subscription(Clock, '/clock', self._on_clock, QoSProfile(
+            depth=10, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL))
         self.node.create_subscription(FleetStatus, '/fleet/status', self._on_status, qos)
 
     def _on_clock(self, msg):
