@@ -151,3 +151,30 @@ def test_invalid_parameters_exit_2_with_the_parameter_named(procs, tmp_path):
                            ['--params-file', str(sim_params(tmp_path, actuation='jets'))])
     assert sim.popen.wait(30) == 2
     assert 'parameter actuation' in sim.log_path.read_text()
+
+
+def test_realtime_mode_paces_by_wall_clock_and_uses_the_latest_command(procs, ros_in_test, tmp_path):
+    """Real time: states keep coming whether or not commands arrive, stamps advance by whole
+    state periods, and the latest command (not one per stamp) drives the vehicles."""
+    from fleet_common import conversions as cv
+    from fleet_common.qos import COMMAND_QOS, STATE_QOS
+    from geometry_msgs.msg import WrenchStamped
+    from nav_msgs.msg import Odometry
+
+    node, executor = make_node(ros_in_test, 'rt_commander')
+    log = OdomLog()
+    pubs = {v: node.create_publisher(WrenchStamped, f'/{v}/wrench_cmd', COMMAND_QOS) for v in NAMES}
+    for v in NAMES:
+        node.create_subscription(Odometry, f'/{v}/odom', lambda m, v=v: log.add(v, m), STATE_QOS)
+    sim = procs.start_node('sim', 'auv_fleet_sim', 'fleet_sim',
+                           ['--params-file', str(sim_params(tmp_path, time_mode='realtime'))])
+    assert spin_until(executor, lambda: log.count('auv0') >= 5, 30, watch=[sim]), sim.log_tail()
+    # Full thrust for auv0 only, sent once with an arbitrary stamp: it is held from then on.
+    pubs['auv0'].publish(cv.arrays_to_wrench('auv0', max(log.by_vehicle['auv0']), [10.0, 0.0, 0.0]))
+    start = log.count('auv0')
+    assert spin_until(executor, lambda: log.count('auv0') >= start + 30, 30, watch=[sim]), sim.log_tail()
+    series = {v: log.series(v) for v in NAMES}
+    stamps = series['auv0'][:, 0]
+    assert np.all(np.diff(stamps) > 0) and np.all(np.diff(stamps) % 100_000_000 == 0)
+    # auv0 (10 N) speeds up from 1 m/s towards 1.6 m/s; auv1 (no command: zero thrust) slows down.
+    assert series['auv0'][-1, 8] > 1.1 > series['auv1'][-1, 8]
