@@ -69,7 +69,10 @@ def test_muted_odometry_flags_the_vehicle_stale_and_the_mission_completes(ros_do
         assert muted.successful, muted.reason
         t_mute = clock[-1]
         n_status = len(status)
-        spin_until(executor, lambda: False, 3.0, watch=[mission])           # 3 s of wall time without auv1
+        # At least 3 s of wall time without auv1, and until this (possibly lagging) node saw it flagged.
+        muted_at = time.monotonic()
+        spin_until(executor, lambda: time.monotonic() - muted_at >= 3.0 and any(
+            list(s.stale_vehicles) == ['auv1'] for s in status[n_status:]), 30, watch=[mission])
         unmuted = set_parameter(executor, node, '/fleet_sim/set_parameters', 'faults.mute_odometry', [])
         assert unmuted.successful, unmuted.reason
         t_unmute = clock[-1]
