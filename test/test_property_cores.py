@@ -227,29 +227,40 @@ def run_guard(sequence, now=None):
 @SETTINGS
 @given(st.lists(stamps, max_size=60))
 def test_accepted_stamps_are_monotonic_except_at_a_reset(sequence):
+    """Accepted stamps advance by at most MAX_STAMP_AHEAD_S; anything off that timeline (older, or
+    too far ahead) is rejected unless 3 consecutive, increasing off-timeline stamps start a new one."""
+    ahead_ns = int(val.MAX_STAMP_AHEAD_S * 1e9)
     results = run_guard(sequence)
     last = None
-    consecutive_older = []      # stamps since the last accepted one, all older than it
+    off_timeline = []      # stamps since the last accepted one, all off its timeline
     for t, (status, reason) in zip(sequence, results):
         assert status in ('ok', 'reset', 'reject')
         assert (reason is None) == (status == 'ok')
+        off = last is not None and not (last <= t <= last + ahead_ns)
         if status == 'ok':
-            assert last is None or t >= last
-            last, consecutive_older = t, []
+            assert not off
+            last, off_timeline = t, []
         elif status == 'reset':
-            # Only after reset_after consecutive, strictly increasing stamps older than the last one.
-            assert last is not None and t < last
-            consecutive_older.append(t)
-            run = consecutive_older[-3:]
-            assert len(run) == 3 and run[0] < run[1] < run[2] < last, (sequence, results)
-            last, consecutive_older = t, []
+            assert off
+            off_timeline.append(t)
+            run = off_timeline[-3:]
+            assert len(run) == 3 and run[0] < run[1] < run[2], (sequence, results)
+            last, off_timeline = t, []
         else:
-            assert last is not None and t < last
-            consecutive_older.append(t)
+            assert off
+            off_timeline.append(t)
+
+
+def _timeline(min_size, max_size, start=0):
+    """Stamps of one clock: non-decreasing, steps of at most MAX_STAMP_AHEAD_S."""
+    import itertools
+    step = int(val.MAX_STAMP_AHEAD_S * 1e9)
+    return st.lists(st.integers(0, step), min_size=min_size, max_size=max_size).map(
+        lambda gaps: [start + t for t in itertools.accumulate(gaps)])
 
 
 @SETTINGS
-@given(st.lists(st.integers(0, 10**12), min_size=2, max_size=40).map(sorted), st.data())
+@given(_timeline(2, 40), st.data())
 def test_one_isolated_old_stamp_never_causes_a_reset(timeline, data):
     k = data.draw(st.integers(1, len(timeline)))
     assume(timeline[k - 1] > 0)
@@ -263,7 +274,7 @@ def test_one_isolated_old_stamp_never_causes_a_reset(timeline, data):
 
 
 @SETTINGS
-@given(st.lists(st.integers(10**9, 10**12), min_size=1, max_size=20).map(sorted),
+@given(_timeline(1, 20, start=10**9),
        st.lists(st.integers(0, 10**9 - 1), min_size=3, max_size=20, unique=True).map(sorted))
 def test_a_restarted_clock_is_accepted_at_the_third_stamp(old_timeline, new_timeline):
     results = run_guard(old_timeline + new_timeline)

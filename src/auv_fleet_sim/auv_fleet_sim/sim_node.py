@@ -114,6 +114,7 @@ class FleetSimNode(Node):
             # Give subscribers a moment to match before the first state goes out.
             self.created_wall = time.monotonic()
             self.startup_timeout_s = config['startup_timeout_s']
+            self.startup_state_readers = config['startup_state_readers']
             self._start_timer = self.create_timer(config['startup_delay_s'], self._start_lockstep,
                                                   clock=self.steady_clock)
         else:
@@ -138,6 +139,8 @@ class FleetSimNode(Node):
         d('startup_delay_s', 0.5, _positive('lockstep: wall time between checks for command publishers before '
                                             'the first state [s]'))
         d('startup_timeout_s', 30.0, _positive('lockstep: start anyway after this wall time [s]'))
+        d('startup_state_readers', 1, P(description='lockstep: readers each odom topic needs before the first '
+                                                   'step (e.g. controller + supervisor + recorder = 3)'))
         d('end_time_s', 0.0, P(description='stop stepping at this sim time [s]; 0 = never'))
         d('current_ned', [0.0, 0.0, 0.0], P(description='constant irrotational ocean current [m/s] in world_ned'))
         d('initial.position_ned', [0.0, 0.0, 0.0, 0.0, -15.0, 0.0, 0.0, 15.0, 0.0],
@@ -205,7 +208,7 @@ class FleetSimNode(Node):
             vehicles=vehicles, vehicle_model_file=g('vehicle_model_file'), actuation=g('actuation'),
             physics_rate_hz=g('physics_rate_hz'), state_rate_hz=g('state_rate_hz'), time_mode=g('time_mode'),
             lockstep_timeout_s=g('lockstep_timeout_s'), startup_delay_s=g('startup_delay_s'),
-            startup_timeout_s=g('startup_timeout_s'),
+            startup_timeout_s=g('startup_timeout_s'), startup_state_readers=max(1, int(g('startup_state_readers'))),
             end_time_s=max(0.0, g('end_time_s')), current_ned=current,
             initial_position_ned=sized('initial.position_ned', 3), initial_euler_rad=sized('initial.euler_rad', 3),
             initial_surge_mps=sized('initial.surge_mps', 1),
@@ -263,7 +266,7 @@ class FleetSimNode(Node):
         waited = time.monotonic() - self.created_wall
         missing = [name for i, name in enumerate(self.names)
                    if self.count_publishers(f'/{name}/wrench_cmd') == 0
-                   or self.odom_pubs[i].get_subscription_count() == 0]
+                   or self.odom_pubs[i].get_subscription_count() < self.startup_state_readers]
         if missing and waited < self.startup_timeout_s:
             return
         if missing:

@@ -133,8 +133,9 @@ class StampGuard:
     can drop state built on the old timeline. One stray old stamp cannot cause a reset.
     """
 
-    def __init__(self, reset_after: int = 3):
+    def __init__(self, reset_after: int = 3, max_jump_ahead_s: float = MAX_STAMP_AHEAD_S):
         self.reset_after = reset_after
+        self.max_jump_ahead_ns = int(max_jump_ahead_s * 1e9)
         self.last_ns: Optional[int] = None
         self._candidate: list = []
 
@@ -143,15 +144,19 @@ class StampGuard:
         problem = check_stamp(t_ns, None, now_ns)
         if problem:
             return 'reject', problem
-        if self.last_ns is None or t_ns >= self.last_ns:
+        if self.last_ns is None or self.last_ns <= t_ns <= self.last_ns + self.max_jump_ahead_ns:
             self.last_ns = t_ns
             self._candidate = []
             return 'ok', None
+        # Backwards, or a jump far ahead of our timeline: only a consistent new timeline counts.
         if self._candidate and t_ns <= self._candidate[-1]:
             self._candidate = []
         self._candidate.append(t_ns)
         if len(self._candidate) >= self.reset_after:
             self.last_ns = t_ns
             self._candidate = []
-            return 'reset', f'header.stamp: clock went back to {t_ns * 1e-9:.3f} s (reset accepted)'
+            return 'reset', f'header.stamp: clock jumped to {t_ns * 1e-9:.3f} s (new timeline accepted)'
+        if t_ns > self.last_ns:
+            return 'reject', (f'header.stamp: {t_ns * 1e-9:.3f} s jumps more than '
+                              f'{self.max_jump_ahead_ns * 1e-9:.0f} s ahead of {self.last_ns * 1e-9:.3f} s')
         return 'reject', check_stamp(t_ns, self.last_ns, None)

@@ -64,3 +64,12 @@ def test_obstacles():
     assert 'position_ned' in val.check_obstacles(['a'], [[math.nan, -10, 0, 0, 0, 0, 10, 20]])
     assert 'exceeds' in val.check_obstacles([f'o{k}' for k in range(300)], np.tile(row, (300, 1)))
     assert 'id' in val.check_obstacles([''], [row])
+
+
+def test_stamp_guard_rejects_a_single_far_future_stamp_and_accepts_a_consistent_new_clock():
+    guard = val.StampGuard()
+    assert guard.check(1_000_000_000)[0] == 'ok'
+    assert guard.check(10**15)[0] == 'reject'            # one glitch far ahead: not trusted
+    assert guard.check(1_100_000_000)[0] == 'ok'         # the real timeline goes on
+    assert [guard.check(t)[0] for t in (10, 20, 30)] == ['reject', 'reject', 'reset']  # restarted clock
+    assert guard.check(40)[0] == 'ok'

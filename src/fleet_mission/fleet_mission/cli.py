@@ -134,7 +134,10 @@ def run(args) -> int:
     params_dir = out / 'params'
     params_dir.mkdir()
     (out / 'scenario.yaml').write_text(Path(args.scenario).read_text())
-    sim_params = scn.write_params_file(params_dir / 'fleet_sim.yaml', scn.simulator_parameters(scenario), False)
+    sim_parameters = scn.simulator_parameters(scenario)
+    if record:  # the recorder reads odometry too: do not start the clock before it is connected
+        sim_parameters['startup_state_readers'] += 1
+    sim_params = scn.write_params_file(params_dir / 'fleet_sim.yaml', sim_parameters, False)
     ctrl_params = scn.write_params_file(params_dir / 'hand_position_controller.yaml',
                                         scn.controller_parameters(scenario), True)
     sup_params = scn.write_params_file(params_dir / 'nsb_supervisor.yaml',

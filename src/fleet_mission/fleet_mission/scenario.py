@@ -433,6 +433,8 @@ def simulator_parameters(scenario: Scenario) -> Dict[str, Any]:
         'time_mode': sim['time_mode'],
         'lockstep_timeout_s': sim['lockstep_timeout_s'],
         'end_time_s': d['mission']['duration_s'],
+        # controller + supervisor (+ recorder, set by fleet_mission when recording) read odometry
+        'startup_state_readers': 2,
         'current_ned': list(d['environment']['current_ned']),
         'initial.position_ned': [float(c) for row in scenario.initial_body_positions() for c in row],
         'initial.euler_rad': [c for _ in range(n) for c in (0.0, 0.0, yaw)],

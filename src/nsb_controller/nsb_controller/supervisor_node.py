@@ -82,6 +82,7 @@ class NsbSupervisorNode(Node):
 
         self.rejections = diag.RejectionCounter(self.get_logger())
         self.stamp_guards = [val.StampGuard() for _ in self.names]
+        self.obstacle_stamp_guard = val.StampGuard()
         # Latest accepted state per vehicle: stamp, hand position, ground hand velocity.
         self.stamp_ns = np.full(self.n, -1, dtype=np.int64)
         self.p_ned = np.zeros((self.n, 3))
@@ -190,7 +191,7 @@ class NsbSupervisorNode(Node):
     def _reset_clock(self, vehicle: str, reason: str):
         """The simulator (or the fleet's clock) restarted: start the mission logic over."""
         self.get_logger().warning(f'/{vehicle}/odom {reason}; restarting the supervisor state on the new clock')
-        for guard in self.stamp_guards:
+        for guard in self.stamp_guards + [self.obstacle_stamp_guard]:
             guard.last_ns = None
         self.stamp_ns[:] = -1
         self.pending_ns = self.last_update_ns = self.last_sent_ns = None
@@ -207,8 +208,13 @@ class NsbSupervisorNode(Node):
         if problem:
             self.rejections.reject('/obstacles', problem)
             return
+        t_ns = cv.stamp_to_ns(msg.header.stamp)
+        status, reason = self.obstacle_stamp_guard.check(t_ns)
+        if status == 'reject':   # a bad stamp would extrapolate the tracks far away: never trust it
+            self.rejections.reject('/obstacles', reason)
+            return
         self.obstacle_ids, self.obstacle_rows = ids, rows
-        self.obstacle_stamp_ns = cv.stamp_to_ns(msg.header.stamp)
+        self.obstacle_stamp_ns = t_ns
 
     def _on_wall_timer(self):
         self._maybe_update(waited=True)
