@@ -101,7 +101,9 @@ def main(argv=None) -> int:
         samples.append((time.monotonic() - start, {k: v for k, v in rss.items() if v is not None}))
     wall_s = time.monotonic() - start
     baseline = next((s for t, s in samples if t >= args.warmup_s), samples[0][1] if samples else {})
-    final = next((s for t, s in reversed(samples[:-1]) if s), {}) if len(samples) > 1 else {}
+    # The last sample in which every process of the baseline still ran: before shutdown and
+    # before the orchestrator loads the bag to write the report (that is not mission memory).
+    final = next((s for t, s in reversed(samples) if set(baseline) <= set(s)), {})
     memory = {name: {'rss_after_warmup_mb': round(baseline[name], 1), 'rss_end_mb': round(final[name], 1),
                      'growth_pct': round(100.0 * (final[name] - baseline[name]) / baseline[name], 2)}
               for name in baseline if name in final}
