@@ -47,10 +47,12 @@ SCHEMA: Dict[str, Any] = {
     'description': Field('str', '', 'free text'),
     'vehicles': {
         'count': Field('int', REQUIRED, 'number of vehicles n', 1, 100),
-        'names': Field('str_list', None, 'vehicle names = topic namespaces (default auv0..auv<n-1>)'),
+        'names': Field('str_list', None, 'vehicle names = topic namespaces (default auv0..auv<n-1>)',
+                       nullable=True),
         'model': Field('str', '../vehicles/lauv_nominal.yaml',
                        'plant parameter file for the simulator (relative to the scenario file)'),
-        'controller_model': Field('str', None, 'parameter file the controllers assume (default: model)'),
+        'controller_model': Field('str', None, 'parameter file the controllers assume (default: model)',
+                                  nullable=True),
         'actuation': Field('choice', 'moments', "actuators: 'moments' (pure moments) or 'fins' "
                            '(fin side forces in plant and controller)', choices=('moments', 'fins')),
         'hand_length_m': F(0.2, 10.0, 1.0, 'hand length h [m] of every vehicle'),
