@@ -135,7 +135,7 @@ def test_killing_a_node_mid_mission_fails_clearly_and_keeps_the_bag(tmp_path):
     try:
         deadline = time.monotonic() + 120
         sim_log = out / 'logs' / 'fleet_sim.log'
-        while time.monotonic() < deadline and not (sim_log.exists() and 'simulating' in sim_log.read_text()):
+        while time.monotonic() < deadline and not (sim_log.exists() and 'starting the clock' in sim_log.read_text()):
             time.sleep(0.2)
         time.sleep(3.0)   # let the mission run a few seconds
         target = str(out / 'params' / 'nsb_supervisor.yaml')

@@ -272,6 +272,9 @@ class FleetSimNode(Node):
         if missing:
             self.get_logger().warning(f'starting without commands or state readers for {", ".join(missing)} '
                                       f'after {waited:.1f} s')
+        else:
+            self.get_logger().info(f'every vehicle has a command publisher and {self.startup_state_readers} '
+                                   f'state reader(s) after {waited:.1f} s: starting the clock')
         self._start_timer.cancel()
         self.destroy_timer(self._start_timer)
         self._publish_state()
