@@ -15,14 +15,11 @@ Time modes:
 """
 from __future__ import annotations
 
-import sys
 import time
 
 import numpy as np
-import rclpy
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParametersResult
-from rclpy.exceptions import InvalidParameterValueException, ParameterUninitializedException
-from rclpy.executors import ExternalShutdownException
+from rclpy.exceptions import ParameterUninitializedException
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -38,7 +35,7 @@ from auv_model.params import load_params
 from fleet_common import conversions as cv
 from fleet_common import diagnostics as diag
 from fleet_common import validation as val
-from fleet_common.spin import spin
+from fleet_common.spin import run_nodes
 from fleet_common.qos import COMMAND_QOS, LATCHED_QOS, STATE_QOS
 from fleet_msgs.msg import ObstacleTrackArray
 
@@ -379,21 +376,7 @@ class FleetSimNode(Node):
 
 
 def main(args=None):
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = FleetSimNode()
-        spin([node])
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except (ValueError, OSError, InvalidParameterValueException) as err:
-        # A bad parameter or parameter file: one clear line, exit code 2, no traceback.
-        print(f'fleet_sim: invalid configuration: {err}', file=sys.stderr)
-        sys.exit(2)
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+    run_nodes('fleet_sim', lambda: [FleetSimNode()], args)
 
 
 if __name__ == '__main__':

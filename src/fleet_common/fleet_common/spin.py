@@ -8,8 +8,10 @@ collapses under this load on 2 cores; it is not offered.)
 from __future__ import annotations
 
 import os
+import sys
 
 import rclpy
+from rclpy.exceptions import InvalidParameterValueException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 
 EXECUTORS = ('events', 'single')
@@ -49,3 +51,26 @@ def spin(nodes, executor=None) -> None:
             os.makedirs(profile_dir, exist_ok=True)
             name = '_'.join(node.get_fully_qualified_name().strip('/').replace('/', '.') for node in nodes)
             profiler.dump_stats(os.path.join(profile_dir, f'{name or "node"}.{os.getpid()}.prof'))
+
+
+def run_nodes(program: str, make_nodes, args=None) -> None:
+    """The ``main()`` of every node executable: init, create the nodes, spin, shut down cleanly.
+
+    ``make_nodes()`` yields the process's nodes. A bad parameter or parameter file (ValueError,
+    OSError, an out-of-range declared parameter) is one clear line on stderr and exit code 2.
+    """
+    rclpy.init(args=args)
+    nodes = []
+    try:
+        for node in make_nodes():
+            nodes.append(node)
+        spin(nodes)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except (ValueError, OSError, InvalidParameterValueException) as err:
+        print(f'{program}: invalid configuration: {err}', file=sys.stderr)
+        sys.exit(2)
+    finally:
+        for node in nodes:
+            node.destroy_node()
+        rclpy.try_shutdown()

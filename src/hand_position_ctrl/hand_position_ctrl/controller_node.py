@@ -19,13 +19,11 @@ from __future__ import annotations
 import argparse
 import sys
 import time
-from typing import List, Optional
+from typing import Optional
 
 import numpy as np
 import rclpy
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParametersResult
-from rclpy.exceptions import InvalidParameterValueException
-from rclpy.executors import ExternalShutdownException
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 
@@ -38,7 +36,7 @@ from auv_model.params import load_params
 from fleet_common import conversions as cv
 from fleet_common import diagnostics as diag
 from fleet_common import validation as val
-from fleet_common.spin import spin
+from fleet_common.spin import run_nodes
 from fleet_common.qos import COMMAND_QOS, STATE_QOS
 from fleet_msgs.msg import HandState
 
@@ -326,21 +324,8 @@ def main(args=None):
     parser.add_argument('--vehicles', nargs='+', default=None,
                         help='host one controller node per named vehicle in this process')
     options = parser.parse_args(ros_argv[1:])
-    rclpy.init(args=argv)
-    nodes: List[HandPositionControllerNode] = []
-    try:
-        for vehicle in (options.vehicles or [None]):
-            nodes.append(HandPositionControllerNode(vehicle))
-        spin(nodes)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except (ValueError, OSError, InvalidParameterValueException) as err:
-        print(f'hand_position_controller: invalid configuration: {err}', file=sys.stderr)
-        sys.exit(2)
-    finally:
-        for node in nodes:
-            node.destroy_node()
-        rclpy.try_shutdown()
+    run_nodes('hand_position_controller',
+              lambda: (HandPositionControllerNode(vehicle) for vehicle in (options.vehicles or [None])), argv)
 
 
 if __name__ == '__main__':

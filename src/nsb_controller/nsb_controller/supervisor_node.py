@@ -16,15 +16,11 @@ and its mu is zero. Nothing non-finite is ever published.
 from __future__ import annotations
 
 import math
-import sys
 import time
 from typing import Dict, List, Optional
 
 import numpy as np
-import rclpy
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParametersResult
-from rclpy.exceptions import InvalidParameterValueException
-from rclpy.executors import ExternalShutdownException
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 
@@ -38,7 +34,7 @@ from auv_model.lauv import rotation_matrices
 from fleet_common import conversions as cv
 from fleet_common import diagnostics as diag
 from fleet_common import validation as val
-from fleet_common.spin import spin
+from fleet_common.spin import run_nodes
 from fleet_common.qos import COMMAND_QOS, LATCHED_QOS, STATE_QOS, STATUS_QOS
 from fleet_msgs.msg import FleetStatus, ObstacleTrackArray
 
@@ -410,20 +406,7 @@ class NsbSupervisorNode(Node):
 
 
 def main(args=None):
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = NsbSupervisorNode()
-        spin([node])
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except (ValueError, OSError, InvalidParameterValueException) as err:
-        print(f'nsb_supervisor: invalid configuration: {err}', file=sys.stderr)
-        sys.exit(2)
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+    run_nodes('nsb_supervisor', lambda: [NsbSupervisorNode()], args)
 
 
 if __name__ == '__main__':
