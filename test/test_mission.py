@@ -2,17 +2,12 @@
 with recording and report, scenario validation before anything starts, and a node killed
 mid-mission."""
 import json
-import os
-import signal
 import subprocess
-import sys
 import time
-from pathlib import Path
 
-import numpy as np
 import pytest
-import yaml
 
+from faults_helpers import DELETE, scenario_file
 from harness import REPO
 
 pytestmark = pytest.mark.ros
@@ -26,23 +21,7 @@ def fleet_mission(*args, env=None, timeout=600, **kwargs):
 
 
 def scenario_copy(tmp_path, name='scenario.yaml', **changes):
-    data = yaml.safe_load(PAPER.read_text())
-    data['vehicles']['model'] = str(REPO / 'config' / 'vehicles' / 'lauv_nominal.yaml')
-    for dotted, value in changes.items():
-        node = data
-        *parents, leaf = dotted.split('.')
-        for key in parents:
-            node = node.setdefault(key, {})
-        if value is DELETE:
-            node.pop(leaf)
-        else:
-            node[leaf] = value
-    path = tmp_path / name
-    path.write_text(yaml.safe_dump(data, sort_keys=False))
-    return path
-
-
-DELETE = object()
+    return scenario_file(tmp_path, name, **changes)
 
 
 def read_bag(bag_dir):
