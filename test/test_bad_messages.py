@@ -4,7 +4,8 @@ Each node runs as its own process (simulator with 2 vehicles, a controller in /a
 supervisor with 3 vehicles). The test publishes NaN, Inf, huge values, zero and
 unnormalized quaternions, wrong frame_id / child_frame_id (another vehicle's frame, an
 unknown vehicle), stamps in the past and far in the future, oversized obstacle arrays and
-obstacles with NaN radius. Expected: the node stays alive; what it publishes is finite and
+obstacles with NaN radius, and bytes that are not a message of the type (truncated, a
+string without its NUL): the nodes read state and commands as serialized CDR. Expected: the node stays alive; what it publishes is finite and
 within limits, and equal to what the good messages alone give; every rejection is counted
 in /diagnostics; the log warning is rate limited.
 """
@@ -35,7 +36,22 @@ def bad_wrenches(t_ns):
         ('world frame', good, 'world_ned', t_ns),
         ('stamp in the past', good, 'auv0/base_link_frd', t_ns - 3 * DT_NS),
         ('stamp far in the future', good, 'auv0/base_link_frd', t_ns + 10_000 * 1_000_000_000),
+        ('truncated bytes', good, 'auv0/base_link_frd', t_ns),
+        ('frame_id without its NUL', good, 'auv0/base_link_frd', t_ns),
     ]
+
+
+def mangled(kind, msg):
+    """The message, or for the byte-level kinds its serialized form broken as the kind says."""
+    from rclpy.serialization import serialize_message
+    if kind.startswith('truncated'):
+        return serialize_message(msg)[:-5]
+    if kind.endswith('without its NUL'):
+        data = bytearray(serialize_message(msg))
+        length = int.from_bytes(data[12:16], 'little')          # header.frame_id length
+        data[16 + length - 1] = ord('X')
+        return bytes(data)
+    return msg
 
 
 def run_sim(procs, context, tmp_path, name, steps, inject_bad):
@@ -68,7 +84,7 @@ def run_sim(procs, context, tmp_path, name, steps, inject_bad):
                 cycle += 1
                 msg = cv.arrays_to_wrench('auv0', stamp, tau)
                 msg.header.frame_id = frame
-                pubs['auv0'].publish(msg)
+                pubs['auv0'].publish(mangled(kind, msg))
                 sent_bad += 1
             spin_until(executor, lambda: False, 0.1)
         for v in names:
@@ -127,21 +143,21 @@ class ControllerFeeder:
         self.hand.setdefault(cv.stamp_to_ns(msg.header.stamp), []).append(msg)
 
     def send(self, t_ns, eta, q, nu, nu_r, omega, mu, odom_frame=None, child=None, water_frame=None,
-             mu_frame=None, parts=('odom', 'water', 'mu')):
+             mu_frame=None, parts=('odom', 'water', 'mu'), bytes_kind=''):
         from fleet_common import conversions as cv
         if 'odom' in parts:
             msg = cv.arrays_to_odometry('auv0', t_ns, eta, q, nu, omega)
             msg.header.frame_id = odom_frame or msg.header.frame_id
             msg.child_frame_id = child or msg.child_frame_id
-            self.odom.publish(msg)
+            self.odom.publish(mangled(bytes_kind, msg))
         if 'water' in parts:
             msg = cv.arrays_to_twist('auv0', t_ns, nu_r, omega)
             msg.header.frame_id = water_frame or msg.header.frame_id
-            self.water.publish(msg)
+            self.water.publish(mangled(bytes_kind, msg))
         if 'mu' in parts:
             msg = cv.array_to_accel(t_ns, mu)
             msg.header.frame_id = mu_frame or msg.header.frame_id
-            self.mu.publish(msg)
+            self.mu.publish(mangled(bytes_kind, msg))
 
 
 def good_state(rng):
@@ -154,7 +170,7 @@ def good_state(rng):
 
 
 def bad_controller_inputs(t_ns, state):
-    """(topic, kwargs for ControllerFeeder.send): every one must be rejected (17 kinds)."""
+    """(topic, kwargs for ControllerFeeder.send): every one must be rejected (20 kinds)."""
     eta, q, nu, nu_r, omega, mu = state
     past = t_ns - 3 * DT_NS
     o = dict(parts=('odom',))
@@ -182,6 +198,11 @@ def bad_controller_inputs(t_ns, state):
         ('odom', dict(o, t_ns=past, eta=eta, q=q, nu=nu, nu_r=nu_r, omega=omega, mu=mu)),
         ('water_velocity', dict(w, t_ns=past, eta=eta, q=q, nu=nu, nu_r=nu_r, omega=omega, mu=mu)),
         ('hand_accel_cmd', dict(m, t_ns=past, eta=eta, q=q, nu=nu, nu_r=nu_r, omega=omega, mu=mu)),
+        ('odom', dict(o, t_ns=t_ns, eta=eta, q=q, nu=nu, nu_r=nu_r, omega=omega, mu=mu, bytes_kind='truncated')),
+        ('water_velocity', dict(w, t_ns=t_ns, eta=eta, q=q, nu=nu, nu_r=nu_r, omega=omega, mu=mu,
+                                bytes_kind='frame_id without its NUL')),
+        ('hand_accel_cmd', dict(m, t_ns=t_ns, eta=eta, q=q, nu=nu, nu_r=nu_r, omega=omega, mu=mu,
+                                bytes_kind='truncated')),
     ]
 
 
@@ -320,12 +341,12 @@ class SupervisorFeeder:
     def state(self, k):
         return self.eta0 + self.nu * (k * DT_NS * 1e-9)
 
-    def publish_odom(self, vehicle, t_ns, eta, q=(1.0, 0, 0, 0), nu=None, frame=None, child=None):
+    def publish_odom(self, vehicle, t_ns, eta, q=(1.0, 0, 0, 0), nu=None, frame=None, child=None, bytes_kind=''):
         from fleet_common import conversions as cv
         msg = cv.arrays_to_odometry(vehicle, t_ns, eta, q, self.nu if nu is None else nu, np.zeros(3))
         msg.header.frame_id = frame or msg.header.frame_id
         msg.child_frame_id = child or msg.child_frame_id
-        self.odom[vehicle].publish(msg)
+        self.odom[vehicle].publish(mangled(bytes_kind, msg))
 
     def publish_good(self, k):
         eta = self.state(k)
@@ -343,7 +364,7 @@ class SupervisorFeeder:
 
 def bad_supervisor_inputs(feeder, k):
     """(odometry kinds, obstacle kinds): callables publishing one message each that must be
-    rejected, with their topic (9 + 9 kinds)."""
+    rejected, with their topic (11 + 9 kinds)."""
     t_ns = k * DT_NS
     eta = feeder.state(k)
     past = t_ns - 3 * DT_NS
@@ -358,6 +379,8 @@ def bad_supervisor_inputs(feeder, k):
         ('/auv0/odom', lambda: feeder.publish_odom('auv0', t_ns, eta[0], child='auv1/base_link_frd')),
         ('/auv1/odom', lambda: feeder.publish_odom('auv1', t_ns, eta[1], child='auv9/base_link_frd')),
         ('/auv2/odom', lambda: feeder.publish_odom('auv2', past, feeder.state(k - 3)[2])),
+        ('/auv0/odom', lambda: feeder.publish_odom('auv0', t_ns, eta[0], bytes_kind='truncated')),
+        ('/auv1/odom', lambda: feeder.publish_odom('auv1', t_ns, eta[1], bytes_kind='frame_id without its NUL')),
     ]
     obstacles = [
         ('/obstacles', lambda: feeder.publish_obstacles([f'o{j}' for j in range(300)], np.tile(row, (300, 1)))),

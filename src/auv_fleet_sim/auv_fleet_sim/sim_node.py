@@ -35,6 +35,7 @@ from auv_model.params import load_params
 from fleet_common import conversions as cv
 from fleet_common import diagnostics as diag
 from fleet_common import validation as val
+from fleet_common.cdr import CdrError
 from fleet_common.spin import run_nodes
 from fleet_common.qos import COMMAND_QOS, LATCHED_QOS, STATE_QOS
 from fleet_msgs.msg import ObstacleTrackArray
@@ -89,14 +90,16 @@ class FleetSimNode(Node):
             depth=10, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL))
         self.obstacle_pub = self.create_publisher(ObstacleTrackArray, '/obstacles', LATCHED_QOS)
         self.diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
+        # State goes out and commands come in serialized (raw): see fleet_common.cdr.
         self.odom_pubs, self.water_pubs = [], []
-        self.odom_msgs = [Odometry() for _ in self.names]
-        self.water_msgs = [TwistStamped() for _ in self.names]
+        self.odom_encoders = [cv.OdometryEncoder(name) for name in self.names]
+        self.water_encoders = [cv.VectorPairEncoder(cv.body_frame(name)) for name in self.names]
+        self.body_frames = [cv.body_frame(name) for name in self.names]
         for index, name in enumerate(self.names):
             self.odom_pubs.append(self.create_publisher(Odometry, f'/{name}/odom', STATE_QOS))
             self.water_pubs.append(self.create_publisher(TwistStamped, f'/{name}/water_velocity', STATE_QOS))
             self.create_subscription(WrenchStamped, f'/{name}/wrench_cmd',
-                                     lambda msg, i=index: self._on_wrench(i, msg), COMMAND_QOS)
+                                     lambda data, i=index: self._on_wrench(i, data), COMMAND_QOS, raw=True)
 
         self.steady_clock = Clock(clock_type=ClockType.STEADY_TIME)
         self.barrier = LockstepBarrier(self.names)
@@ -107,7 +110,7 @@ class FleetSimNode(Node):
         self.steps = 0
         self.add_on_set_parameters_callback(self._on_set_parameters)
         if self.time_mode == 'lockstep':
-            self.create_timer(0.01, self._check_lockstep_timeout, clock=self.steady_clock)
+            self.create_timer(0.02, self._check_lockstep_timeout, clock=self.steady_clock)
             # Give subscribers a moment to match before the first state goes out.
             self.created_wall = time.monotonic()
             self.startup_timeout_s = config['startup_timeout_s']
@@ -116,7 +119,8 @@ class FleetSimNode(Node):
                                                   clock=self.steady_clock)
         else:
             self.wall_start = None
-            self.create_timer(self.state_period_ns / NS_PER_S / 4.0, self._realtime_tick, clock=self.steady_clock)
+            # One tick per state period: rcl timers keep absolute deadlines, so states go out on time.
+            self.create_timer(self.state_period_ns / NS_PER_S, self._realtime_tick, clock=self.steady_clock)
         self.get_logger().info(
             f'simulating {len(self.names)} vehicles ({", ".join(self.names)}) in {self.time_mode} mode, '
             f'physics {config["physics_rate_hz"]:g} Hz, state {config["state_rate_hz"]:g} Hz, '
@@ -233,13 +237,16 @@ class FleetSimNode(Node):
         return SetParametersResult(successful=True)
 
     # ---------------------------------------------------------------- commands
-    def _on_wrench(self, index: int, msg: WrenchStamped):
+    def _on_wrench(self, index: int, data: bytes):
         name = self.names[index]
         topic = f'/{name}/wrench_cmd'
-        stamp_ns = cv.stamp_to_ns(msg.header.stamp)
-        force, torque = cv.wrench_to_arrays(msg)
+        try:
+            stamp_ns, frame_id, force, torque = cv.wrench_from_cdr(data)
+        except CdrError as err:
+            self.rejections.reject(topic, str(err))
+            return
         problem = val.first_problem(
-            val.check_frame('header.frame_id', msg.header.frame_id, cv.body_frame(name)),
+            val.check_frame('header.frame_id', frame_id, self.body_frames[index]),
             val.check_stamp(stamp_ns, self.last_command_ns[name], self.world.t_ns + self.state_period_ns),
             val.check_wrench(force, torque, self.thrust_limit_n, self.moment_limit_nm))
         if problem:
@@ -309,7 +316,8 @@ class FleetSimNode(Node):
             self.wall_start = now
             self._publish_state()
             return
-        due_steps = int((now - self.wall_start) * NS_PER_S // self.state_period_ns)
+        # One step per tick; after a stall longer than a period, catch up with the wall clock.
+        due_steps = max(self.steps + 1, int((now - self.wall_start) * NS_PER_S // self.state_period_ns))
         while self.steps < due_steps and not self.finished:
             self.world.advance(self.state_period_ns)
             self.steps += 1
@@ -328,16 +336,20 @@ class FleetSimNode(Node):
             self.finished = True
         self.barrier.open(t_ns, skip=self.unresponsive)
         self.step_opened_wall = time.monotonic()
-        # What the loop waits on goes first (odometry for the supervisor, water velocity for
-        # the controllers); clock, obstacles and diagnostics after.
-        for i, name in enumerate(self.names):
-            if name not in self.muted:
-                self.odom_pubs[i].publish(cv.arrays_to_odometry(name, t_ns, eta[i], q[i], nu[i], omega[i],
-                                                                self.odom_msgs[i]))
-        for i, name in enumerate(self.names):
-            if name not in self.muted:
-                self.water_pubs[i].publish(cv.arrays_to_twist(name, t_ns, nu_r[i], omega_r[i],
-                                                              self.water_msgs[i]))
+        # What the loop waits on goes first; clock, obstacles and diagnostics after. Lockstep:
+        # every odometry first (the supervisor needs all of them before any controller can
+        # answer). Real time: each vehicle's odometry and water velocity together, so its
+        # controller answers at once.
+        live = [i for i, name in enumerate(self.names) if name not in self.muted]
+        odometry = [(self.odom_pubs[i], self.odom_encoders[i].encode(t_ns, eta[i], q[i], nu[i], omega[i]))
+                    for i in live]
+        water = [(self.water_pubs[i], self.water_encoders[i].encode(t_ns, nu_r[i], omega_r[i])) for i in live]
+        if self.time_mode == 'realtime':
+            sends = [pair for both in zip(odometry, water) for pair in both]
+        else:
+            sends = odometry + water
+        for publisher, data in sends:
+            publisher.publish(data)
         clock = ClockMsg()
         clock.clock = stamp
         self.clock_pub.publish(clock)

@@ -11,6 +11,10 @@ Conventions (see README "Frames"):
   torque.y pitch moment, torque.z yaw moment [N m] (force.y/z carry the fins' side forces
   the controller expects, for information; roll torque is unactuated and must be 0);
 - hand acceleration command mu: geometry_msgs/AccelStamped, linear in ``world_ned``.
+
+The state and command streams (odometry, water velocity, mu, wrench) also have a serialized
+form (``*_from_cdr`` / ``*Encoder``): the nodes subscribe raw and publish bytes, which halves the
+CPU per message (see fleet_common.cdr). Both forms carry the same standard message.
 """
 from __future__ import annotations
 
@@ -23,6 +27,9 @@ from geometry_msgs.msg import AccelStamped, TwistStamped, WrenchStamped
 from nav_msgs.msg import Odometry
 
 from fleet_msgs.msg import ObstacleTrack, ObstacleTrackArray
+from rclpy.serialization import deserialize_message
+
+from .cdr import CdrError, StampedEncoder, decode_stamped
 
 WORLD_FRAME = 'world_ned'
 
@@ -131,6 +138,124 @@ def array_to_accel(t_ns: int, mu_ned, msg: AccelStamped = None) -> AccelStamped:
     msg.accel.linear.x, msg.accel.linear.y, msg.accel.linear.z = (float(c) for c in mu_ned)
     msg.accel.angular.x = msg.accel.angular.y = msg.accel.angular.z = 0.0
     return msg
+
+
+# ------------------------------------------------------------------ serialized (raw) form
+# Float64 runs in field order: Odometry = pose.position 3, pose.orientation (x, y, z, w) 4,
+# pose.covariance 36, twist.linear 3, twist.angular 3, twist.covariance 36; the three stamped
+# vector types = two Vector3 (linear/angular, force/torque).
+ODOMETRY_DOUBLES = 85
+_POSITION, _QUATERNION_XYZW, _LINEAR, _ANGULAR = slice(0, 3), slice(3, 7), slice(43, 46), slice(46, 49)
+_PLAIN_CDR = (b'\x00\x00', b'\x00\x01')
+
+
+def _decode(data: bytes, msg_type, n_strings: int, n_doubles: int):
+    """Plain CDR fast path; another encapsulation (e.g. XCDR2 from some middleware) goes through
+    rclpy's deserializer. Raises CdrError for bytes that are not a well-formed message."""
+    if bytes(data[:2]) in _PLAIN_CDR:
+        return decode_stamped(data, n_strings, n_doubles)
+    try:
+        msg = deserialize_message(bytes(data), msg_type)
+    except Exception as err:  # noqa: BLE001 - the deserializer raises plain RuntimeErrors
+        raise CdrError(f'cannot deserialize {msg_type.__name__}: {err}') from None
+    return None, msg, None
+
+
+def odometry_from_cdr(data: bytes):
+    """Serialized nav_msgs/Odometry -> (t_ns, frame_id, child_frame_id, eta_ned, q_ned_body [w,x,y,z],
+    nu_body, omega_body); raises CdrError if malformed. Arrays are fresh copies."""
+    t_ns, strings, values = _decode(data, Odometry, 2, ODOMETRY_DOUBLES)
+    if t_ns is None:
+        msg = strings
+        return (stamp_to_ns(msg.header.stamp), msg.header.frame_id, msg.child_frame_id,
+                *odometry_to_arrays(msg))
+    q_xyzw = values[_QUATERNION_XYZW]
+    return (t_ns, strings[0].decode('utf-8', 'replace'), strings[1].decode('utf-8', 'replace'),
+            values[_POSITION].copy(), np.array((q_xyzw[3], q_xyzw[0], q_xyzw[1], q_xyzw[2])),
+            values[_LINEAR].copy(), values[_ANGULAR].copy())
+
+
+def _vector_pair_from_cdr(data: bytes, msg_type, to_arrays):
+    t_ns, strings, values = _decode(data, msg_type, 1, 6)
+    if t_ns is None:
+        msg = strings
+        return (stamp_to_ns(msg.header.stamp), msg.header.frame_id, *to_arrays(msg))
+    return t_ns, strings[0].decode('utf-8', 'replace'), values[:3].copy(), values[3:].copy()
+
+
+def twist_from_cdr(data: bytes):
+    """Serialized TwistStamped -> (t_ns, frame_id, linear (3,), angular (3,))."""
+    return _vector_pair_from_cdr(data, TwistStamped, twist_to_arrays)
+
+
+def accel_from_cdr(data: bytes):
+    """Serialized AccelStamped -> (t_ns, frame_id, linear (3,), angular (3,))."""
+    return _vector_pair_from_cdr(data, AccelStamped, lambda m: (accel_to_array(m), _vector3(m.accel.angular)))
+
+
+def wrench_from_cdr(data: bytes):
+    """Serialized WrenchStamped -> (t_ns, frame_id, force (3,), torque (3,))."""
+    return _vector_pair_from_cdr(data, WrenchStamped, wrench_to_arrays)
+
+
+def _vector3(v) -> np.ndarray:
+    return np.array((v.x, v.y, v.z))
+
+
+class OdometryEncoder:
+    """One vehicle's nav_msgs/Odometry as bytes (frames fixed, covariances zero = not estimated)."""
+
+    def __init__(self, vehicle: str):
+        self._encoder = StampedEncoder((WORLD_FRAME, body_frame(vehicle)), ODOMETRY_DOUBLES)
+        self._values = np.zeros(ODOMETRY_DOUBLES)
+
+    def encode(self, t_ns: int, eta_ned, q_ned_body, nu_body, omega_body) -> bytes:
+        values = self._values
+        values[_POSITION] = eta_ned
+        values[3:6] = q_ned_body[1:]
+        values[6] = q_ned_body[0]
+        values[_LINEAR] = nu_body
+        values[_ANGULAR] = omega_body
+        return self._encoder.encode(t_ns, values)
+
+
+class VectorPairEncoder:
+    """TwistStamped / AccelStamped / WrenchStamped as bytes, in the frame given."""
+
+    def __init__(self, frame_id: str):
+        self._encoder = StampedEncoder((frame_id,), 6)
+        self._values = np.zeros(6)
+
+    def encode(self, t_ns: int, first, second=(0.0, 0.0, 0.0)) -> bytes:
+        self._values[:3] = first
+        self._values[3:] = second
+        return self._encoder.encode(t_ns, self._values)
+
+
+class HandStateEncoder:
+    """fleet_msgs/HandState as bytes: header (world_ned), 4 vectors, 3 inputs, saturated[3], failsafe."""
+
+    def __init__(self):
+        self._encoder = StampedEncoder((WORLD_FRAME,), 15, n_octets=4)
+        self._values = np.zeros(15)
+
+    def encode(self, t_ns: int, position_ned, velocity_ned, velocity_water_ned, accel_cmd_ned, tau,
+               saturated, failsafe: bool) -> bytes:
+        values = self._values
+        values[0:3] = position_ned
+        values[3:6] = velocity_ned
+        values[6:9] = velocity_water_ned
+        values[9:12] = accel_cmd_ned
+        values[12:15] = tau                 # thrust_n, pitch_moment_nm, yaw_moment_nm
+        flags = bytes((bool(saturated[0]), bool(saturated[1]), bool(saturated[2]), bool(failsafe)))
+        return self._encoder.encode(t_ns, values, flags)
+
+
+def tau_to_wrench_vectors(tau, side_force_body=(0.0, 0.0)) -> Tuple[Tuple[float, ...], Tuple[float, ...]]:
+    """tau = [thrust_n, pitch_moment_nm, yaw_moment_nm] -> (force_body, torque_body) as in
+    :func:`arrays_to_wrench` (the side forces are information; roll torque is 0)."""
+    return ((float(tau[0]), float(side_force_body[0]), float(side_force_body[1])),
+            (0.0, float(tau[1]), float(tau[2])))
 
 
 # ------------------------------------------------------------------ obstacles

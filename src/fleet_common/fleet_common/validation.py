@@ -27,20 +27,20 @@ def _finite(values) -> bool:
 
 
 def check_vector(name: str, values, limit: float) -> Optional[str]:
-    values = np.asarray(values, dtype=float)
-    if not _finite(values):
+    values = np.asarray(values, dtype=float).ravel()
+    magnitude = math.hypot(*values.tolist())         # never overflows for finite components
+    if not math.isfinite(magnitude):
         return f'{name}: not finite ({values.tolist()})'
-    magnitude = float(np.linalg.norm(values))
     if magnitude > limit:
         return f'{name}: magnitude {magnitude:.3g} exceeds {limit:.3g}'
     return None
 
 
 def check_quaternion(name: str, q_wxyz) -> Optional[str]:
-    q = np.asarray(q_wxyz, dtype=float)
-    if not _finite(q):
+    q = np.asarray(q_wxyz, dtype=float).ravel()
+    norm = math.hypot(*q.tolist())
+    if not math.isfinite(norm):
         return f'{name}: not finite ({q.tolist()})'
-    norm = float(np.linalg.norm(q))
     if abs(norm - 1.0) > QUATERNION_NORM_TOLERANCE:
         return f'{name}: quaternion norm {norm:.6g} (not unit)'
     return None

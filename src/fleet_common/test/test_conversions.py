@@ -68,3 +68,94 @@ def test_obstacles_round_trip(count):
     assert got_ids == ids
     assert got_rows.shape == (count, 8)
     np.testing.assert_array_equal(got_rows, rows)
+
+
+# ------------------------------------------------------------------ serialized (raw) form vs rclpy
+from rclpy.serialization import deserialize_message, serialize_message  # noqa: E402
+
+from fleet_common.cdr import CdrError  # noqa: E402
+from geometry_msgs.msg import AccelStamped, TwistStamped, WrenchStamped  # noqa: E402
+from nav_msgs.msg import Odometry  # noqa: E402
+
+VEHICLES = ['auv0', 'a', 'vehicle_with_a_long_name_12']
+
+
+@pytest.mark.parametrize('vehicle', VEHICLES)
+def test_odometry_encoder_is_what_rclpy_deserializes(vehicle):
+    eta, q, nu, omega = RNG.normal(size=3) * 100, unit_quaternion(), RNG.normal(size=3), RNG.normal(size=3)
+    data = cv.OdometryEncoder(vehicle).encode(5_100_000_007, eta, q, nu, omega)
+    msg = deserialize_message(data, Odometry)
+    assert msg.header.frame_id == 'world_ned' and msg.child_frame_id == f'{vehicle}/base_link_frd'
+    assert cv.stamp_to_ns(msg.header.stamp) == 5_100_000_007
+    for got, want in zip(cv.odometry_to_arrays(msg), (eta, q, nu, omega)):
+        np.testing.assert_array_equal(got, want)
+    assert not np.any(msg.pose.covariance) and not np.any(msg.twist.covariance)
+
+
+@pytest.mark.parametrize('vehicle', VEHICLES)
+def test_odometry_from_cdr_reads_what_rclpy_serializes(vehicle):
+    eta, q, nu, omega = RNG.normal(size=3), unit_quaternion(), RNG.normal(size=3), RNG.normal(size=3)
+    msg = cv.arrays_to_odometry(vehicle, 123_456_789_012, eta, q, nu, omega)
+    msg.pose.covariance[:] = RNG.normal(size=36)    # covariances sit between the fields we read
+    msg.twist.covariance[:] = RNG.normal(size=36)
+    t_ns, frame, child, *arrays = cv.odometry_from_cdr(serialize_message(msg))
+    assert (t_ns, frame, child) == (123_456_789_012, 'world_ned', f'{vehicle}/base_link_frd')
+    for got, want in zip(arrays, (eta, q, nu, omega)):
+        np.testing.assert_array_equal(got, want)
+
+
+def typed_vector_pair(msg_type, frame, first, second):
+    msg = msg_type()
+    msg.header.stamp = cv.ns_to_stamp(42_000_000_001)
+    msg.header.frame_id = frame
+    a, b = {TwistStamped: ('twist', ('linear', 'angular')), AccelStamped: ('accel', ('linear', 'angular')),
+            WrenchStamped: ('wrench', ('force', 'torque'))}[msg_type]
+    cv.set_vector3(getattr(getattr(msg, a), b[0]), first)
+    cv.set_vector3(getattr(getattr(msg, a), b[1]), second)
+    return msg
+
+
+@pytest.mark.parametrize('msg_type, decode', [(TwistStamped, cv.twist_from_cdr), (AccelStamped, cv.accel_from_cdr),
+                                              (WrenchStamped, cv.wrench_from_cdr)])
+@pytest.mark.parametrize('frame', ['world_ned', 'auv3/base_link_frd', 'x'])
+def test_vector_pairs_round_trip_through_rclpy(msg_type, decode, frame):
+    first, second = RNG.normal(size=3), RNG.normal(size=3)
+    # rclpy -> ours
+    t_ns, got_frame, got_first, got_second = decode(serialize_message(typed_vector_pair(msg_type, frame, first,
+                                                                                        second)))
+    assert (t_ns, got_frame) == (42_000_000_001, frame)
+    np.testing.assert_array_equal(got_first, first)
+    np.testing.assert_array_equal(got_second, second)
+    # ours -> rclpy
+    msg = deserialize_message(cv.VectorPairEncoder(frame).encode(42_000_000_001, first, second), msg_type)
+    assert serialize_message(msg) == serialize_message(typed_vector_pair(msg_type, frame, first, second))
+
+
+def test_wrench_vectors_match_the_typed_wrench():
+    tau, side = np.array([5.0, -1.5, 2.5]), (0.3, -0.2)
+    typed = cv.arrays_to_wrench('auv0', 7, tau, side)
+    force, torque = cv.tau_to_wrench_vectors(tau, side)
+    raw = cv.VectorPairEncoder('auv0/base_link_frd').encode(7, force, torque)
+    assert serialize_message(deserialize_message(raw, WrenchStamped)) == serialize_message(typed)
+
+
+def test_other_encapsulations_go_through_rclpy_and_garbage_is_a_cdr_error():
+    with pytest.raises(CdrError, match='cannot deserialize Odometry'):
+        cv.odometry_from_cdr(b'\x00\x07\x00\x00' + bytes(8))
+    with pytest.raises(CdrError, match='too short'):
+        cv.wrench_from_cdr(b'\x00\x01\x00\x00')
+
+
+@pytest.mark.parametrize('saturated, failsafe', [((False, False, False), False), ((True, False, True), True),
+                                                 ((False, True, False), False)])
+def test_hand_state_encoder_is_what_rclpy_deserializes(saturated, failsafe):
+    from fleet_msgs.msg import HandState
+    vectors = [RNG.normal(size=3) for _ in range(5)]
+    data = cv.HandStateEncoder().encode(77_000_000_123, *vectors, saturated, failsafe)
+    msg = deserialize_message(data, HandState)
+    assert cv.stamp_to_ns(msg.header.stamp) == 77_000_000_123 and msg.header.frame_id == 'world_ned'
+    for field, want in zip(('position_ned', 'velocity_ned', 'velocity_water_ned', 'accel_cmd_ned'), vectors):
+        v = getattr(msg, field)
+        assert [v.x, v.y, v.z] == want.tolist()
+    assert [msg.thrust_n, msg.pitch_moment_nm, msg.yaw_moment_nm] == vectors[4].tolist()
+    assert list(msg.saturated) == list(saturated) and msg.failsafe == failsafe

@@ -36,6 +36,7 @@ from auv_model.params import load_params
 from fleet_common import conversions as cv
 from fleet_common import diagnostics as diag
 from fleet_common import validation as val
+from fleet_common.cdr import CdrError
 from fleet_common.spin import run_nodes
 from fleet_common.qos import COMMAND_QOS, STATE_QOS
 from fleet_msgs.msg import HandState
@@ -98,17 +99,18 @@ class HandPositionControllerNode(Node):
         self.updates = 0
         self.saturated_counts = np.zeros(3, int)
         self.last_diag_ns = None
-        self.wrench_msg = WrenchStamped()
-        self.hand_msg = HandState()
+        self.wrench_encoder = cv.VectorPairEncoder(self.body_frame)
+        self.hand_encoder = cv.HandStateEncoder()
 
+        # State, mu and the wrench travel serialized (raw): see fleet_common.cdr.
         self.wrench_pub = self.create_publisher(WrenchStamped, 'wrench_cmd', COMMAND_QOS)
         self.hand_pub = self.create_publisher(HandState, 'hand_state', STATE_QOS)
         self.diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
-        self.create_subscription(Odometry, 'odom', self._on_odom, STATE_QOS)
-        self.create_subscription(TwistStamped, 'water_velocity', self._on_water, STATE_QOS)
-        self.create_subscription(AccelStamped, 'hand_accel_cmd', self._on_mu, COMMAND_QOS)
+        self.create_subscription(Odometry, 'odom', self._on_odom, STATE_QOS, raw=True)
+        self.create_subscription(TwistStamped, 'water_velocity', self._on_water, STATE_QOS, raw=True)
+        self.create_subscription(AccelStamped, 'hand_accel_cmd', self._on_mu, COMMAND_QOS, raw=True)
         # Wall-clock timeouts must fire even while sim time stands still (lockstep).
-        self.create_timer(0.01, self._on_wall_timer, clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self.create_timer(0.02, self._on_wall_timer, clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.get_logger().info(
             f'{self.vehicle}: hand length {self.h:g} m, actuation {g("actuation")}, '
@@ -151,12 +153,21 @@ class HandPositionControllerNode(Node):
         return SetParametersResult(successful=True)
 
     # ---------------------------------------------------------------- inputs
-    def _on_odom(self, msg: Odometry):
-        t_ns = cv.stamp_to_ns(msg.header.stamp)
-        eta, q, nu, omega = cv.odometry_to_arrays(msg)
+    def _decoded(self, topic: str, decode, data: bytes):
+        try:
+            return decode(data)
+        except CdrError as err:
+            self.rejections.reject(topic, str(err))
+            return None
+
+    def _on_odom(self, data: bytes):
+        fields = self._decoded('odom', cv.odometry_from_cdr, data)
+        if fields is None:
+            return
+        t_ns, frame_id, child_frame_id, eta, q, nu, omega = fields
         problem = val.first_problem(
-            val.check_frame('header.frame_id', msg.header.frame_id, cv.WORLD_FRAME),
-            val.check_frame('child_frame_id', msg.child_frame_id, self.body_frame),
+            val.check_frame('header.frame_id', frame_id, cv.WORLD_FRAME),
+            val.check_frame('child_frame_id', child_frame_id, self.body_frame),
             val.check_odometry(eta, q, nu, omega))
         if problem is None and not self._stamp_ok('odom', t_ns):
             return
@@ -166,11 +177,13 @@ class HandPositionControllerNode(Node):
         self.odom = (t_ns, eta, q / np.linalg.norm(q), nu, omega)
         self._on_state_part()
 
-    def _on_water(self, msg: TwistStamped):
-        t_ns = cv.stamp_to_ns(msg.header.stamp)
-        nu_r, omega = cv.twist_to_arrays(msg)
+    def _on_water(self, data: bytes):
+        fields = self._decoded('water_velocity', cv.twist_from_cdr, data)
+        if fields is None:
+            return
+        t_ns, frame_id, nu_r, omega = fields
         problem = val.first_problem(
-            val.check_frame('header.frame_id', msg.header.frame_id, self.body_frame),
+            val.check_frame('header.frame_id', frame_id, self.body_frame),
             val.check_water_velocity(nu_r, omega))
         if problem is None and not self._stamp_ok('water_velocity', t_ns):
             return
@@ -180,11 +193,13 @@ class HandPositionControllerNode(Node):
         self.water = (t_ns, nu_r, omega)
         self._on_state_part()
 
-    def _on_mu(self, msg: AccelStamped):
-        t_ns = cv.stamp_to_ns(msg.header.stamp)
-        mu = cv.accel_to_array(msg)
+    def _on_mu(self, data: bytes):
+        fields = self._decoded('hand_accel_cmd', cv.accel_from_cdr, data)
+        if fields is None:
+            return
+        t_ns, frame_id, mu, _ = fields
         problem = val.first_problem(
-            val.check_frame('header.frame_id', msg.header.frame_id, cv.WORLD_FRAME),
+            val.check_frame('header.frame_id', frame_id, cv.WORLD_FRAME),
             val.check_hand_accel(mu))
         if problem is None and not self._stamp_ok('hand_accel_cmd', t_ns):
             return
@@ -269,19 +284,10 @@ class HandPositionControllerNode(Node):
             self.rejections.reject('odom', 'controller produced a non-finite command; failsafe')
             tau, saturated, failsafe = self._failsafe_tau(), np.zeros(3, bool), True
         self._publish_wrench(t_ns, tau, saturated, failsafe)
+        # x2 from the water-relative velocity, dx1/dt from the ground-referenced one (eq. (16)).
         x1, x2 = hand_state(R, eta[None, :], nu_r[None, :], omega[None, :], self.h)
         _, x1_dot = hand_state(R, eta[None, :], nu[None, :], omega[None, :], self.h)
-        hand = self.hand_msg
-        hand.header.stamp = cv.ns_to_stamp(t_ns)
-        hand.header.frame_id = cv.WORLD_FRAME
-        cv.set_point(hand.position_ned, x1[0])
-        cv.set_vector3(hand.velocity_ned, x1_dot[0])
-        cv.set_vector3(hand.velocity_water_ned, x2[0])
-        cv.set_vector3(hand.accel_cmd_ned, mu)
-        hand.thrust_n, hand.pitch_moment_nm, hand.yaw_moment_nm = (float(c) for c in tau)
-        hand.saturated = [bool(s) for s in saturated]
-        hand.failsafe = failsafe
-        self.hand_pub.publish(hand)
+        self.hand_pub.publish(self.hand_encoder.encode(t_ns, x1[0], x1_dot[0], x2[0], mu, tau, saturated, failsafe))
         if self.last_diag_ns is None or t_ns - self.last_diag_ns >= NS_PER_S:
             self.last_diag_ns = t_ns
             self._publish_diagnostics(t_ns)
@@ -297,7 +303,7 @@ class HandPositionControllerNode(Node):
         self.updates += 1
         self.saturated_counts += np.asarray(saturated, dtype=int)
         side_force = (self.B[1, 2] * tau[2], self.B[2, 1] * tau[1])
-        self.wrench_pub.publish(cv.arrays_to_wrench(self.vehicle, t_ns, tau, side_force, self.wrench_msg))
+        self.wrench_pub.publish(self.wrench_encoder.encode(t_ns, *cv.tau_to_wrench_vectors(tau, side_force)))
 
     def _publish_diagnostics(self, t_ns):
         rejected = self.rejections.total

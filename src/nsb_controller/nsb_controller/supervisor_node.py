@@ -34,6 +34,7 @@ from auv_model.lauv import rotation_matrices
 from fleet_common import conversions as cv
 from fleet_common import diagnostics as diag
 from fleet_common import validation as val
+from fleet_common.cdr import CdrError
 from fleet_common.spin import run_nodes
 from fleet_common.qos import COMMAND_QOS, LATCHED_QOS, STATE_QOS, STATUS_QOS
 from fleet_msgs.msg import FleetStatus, ObstacleTrackArray
@@ -81,8 +82,13 @@ class NsbSupervisorNode(Node):
         self.obstacle_stamp_guard = val.StampGuard()
         # Latest accepted state per vehicle: stamp, hand position, ground hand velocity.
         self.stamp_ns = np.full(self.n, -1, dtype=np.int64)
-        self.p_ned = np.zeros((self.n, 3))
+        self.p_ned = np.zeros((self.n, 3))       # hand positions and velocities (ground-referenced)
         self.v_ned = np.zeros((self.n, 3))
+        # The latest odometry per vehicle; hand points are computed for the whole fleet at once.
+        self.eta_ned = np.zeros((self.n, 3))
+        self.q_ned_body = np.tile([1.0, 0.0, 0.0, 0.0], (self.n, 1))
+        self.nu_body = np.zeros((self.n, 3))
+        self.omega_body = np.zeros((self.n, 3))
         self.obstacle_ids: List[str] = []
         self.obstacle_rows = np.zeros((0, 8))
         self.obstacle_stamp_ns = 0
@@ -96,13 +102,15 @@ class NsbSupervisorNode(Node):
         self.last_markers_ns: Optional[int] = None
         self.last_diag_ns: Optional[int] = None
         self.updates = 0
-        self.accel_msgs = [AccelStamped() for _ in self.names]
+        self.mu_encoders = [cv.VectorPairEncoder(cv.WORLD_FRAME) for _ in self.names]
+        self.body_frames = {name: cv.body_frame(name) for name in self.names}
 
         self.mu_pubs = [self.create_publisher(AccelStamped, f'/{name}/hand_accel_cmd', COMMAND_QOS)
                         for name in self.names]
         for name in self.names:
+            # Odometry in and mu out travel serialized (raw): see fleet_common.cdr.
             self.create_subscription(Odometry, f'/{name}/odom',
-                                     lambda msg, vehicle=name: self._on_odom(vehicle, msg), STATE_QOS)
+                                     lambda data, vehicle=name: self._on_odom(vehicle, data), STATE_QOS, raw=True)
         self.create_subscription(ObstacleTrackArray, '/obstacles', self._on_obstacles, LATCHED_QOS)
         self.status_pub = self.create_publisher(FleetStatus, '/fleet/status', STATUS_QOS)
         self.path_pub = self.create_publisher(Path, '/fleet/path', LATCHED_QOS)
@@ -156,14 +164,17 @@ class NsbSupervisorNode(Node):
         return SetParametersResult(successful=True)
 
     # ---------------------------------------------------------------- inputs
-    def _on_odom(self, vehicle: str, msg: Odometry):
+    def _on_odom(self, vehicle: str, data: bytes):
         i = self.index[vehicle]
         topic = f'/{vehicle}/odom'
-        t_ns = cv.stamp_to_ns(msg.header.stamp)
-        eta, q, nu, omega = cv.odometry_to_arrays(msg)
+        try:
+            t_ns, frame_id, child_frame_id, eta, q, nu, omega = cv.odometry_from_cdr(data)
+        except CdrError as err:
+            self.rejections.reject(topic, str(err))
+            return
         problem = val.first_problem(
-            val.check_frame('header.frame_id', msg.header.frame_id, cv.WORLD_FRAME),
-            val.check_frame('child_frame_id', msg.child_frame_id, cv.body_frame(vehicle)),
+            val.check_frame('header.frame_id', frame_id, cv.WORLD_FRAME),
+            val.check_frame('child_frame_id', child_frame_id, self.body_frames[vehicle]),
             val.check_odometry(eta, q, nu, omega))
         if problem:
             self.rejections.reject(topic, problem)
@@ -174,10 +185,7 @@ class NsbSupervisorNode(Node):
             return
         if status == 'reset':
             self._reset_clock(vehicle, reason)
-        R = rotation_matrices((q / np.linalg.norm(q))[None, :])
-        p, v = hand_point_and_velocity(R, eta[None, :], nu[None, :], omega[None, :], self.h)
-        self.p_ned[i] = p[0]
-        self.v_ned[i] = v[0]
+        self.eta_ned[i], self.q_ned_body[i], self.nu_body[i], self.omega_body[i] = eta, q, nu, omega
         self.stamp_ns[i] = t_ns
         if self.pending_ns is None or t_ns > self.pending_ns:
             self.pending_ns = t_ns
@@ -240,6 +248,10 @@ class NsbSupervisorNode(Node):
             self.get_logger().info(f'{self.names[i]}: odometry is back; rejoining the formation')
         self.stale = stale
         active = ~stale
+        # DESIGN 1: x1 = eta + R L, dx1/dt = R nu + R (omega x L), for every vehicle in one go.
+        q_unit = self.q_ned_body / np.sqrt(np.einsum('ij,ij->i', self.q_ned_body, self.q_ned_body))[:, None]
+        self.p_ned, self.v_ned = hand_point_and_velocity(rotation_matrices(q_unit), self.eta_ned, self.nu_body,
+                                                         self.omega_body, self.h)
         status_due = False
         due = self.last_update_ns is None or t_ns - self.last_update_ns >= self.period_ns - self.period_ns // 100
         if (due or np.any(newly_stale) or np.any(recovered)) and np.any(active):
@@ -261,7 +273,7 @@ class NsbSupervisorNode(Node):
         self.last_sent_ns = t_ns
         # mu first: the controllers (and in lockstep the simulator) wait for it; the rest after.
         for i in range(self.n):
-            self.mu_pubs[i].publish(cv.array_to_accel(t_ns, self.mu_ned[i], self.accel_msgs[i]))
+            self.mu_pubs[i].publish(self.mu_encoders[i].encode(t_ns, self.mu_ned[i]))
         if status_due:
             self._publish_status(t_ns, self.last_output)
         if self.markers_period_ns and (self.last_markers_ns is None or

@@ -1,0 +1,113 @@
+"""Plain CDR (XCDR1) for the suite's hot messages: header, strings, then float64 fields only.
+
+Why: at a lockstep step every node handles a dozen small messages, and rclpy's typed path
+(C struct -> Python message objects -> our arrays, and back) costs about as much CPU as the DDS
+transport itself. Raw subscriptions (``raw=True``) hand us the serialized bytes and
+``Publisher.publish(bytes)`` sends bytes, so these messages go wire <-> numpy directly. On the
+wire they are the standard types (nav_msgs/Odometry, geometry_msgs/TwistStamped, AccelStamped,
+WrenchStamped): ``ros2 topic echo``, rosbag2 and other nodes see no difference.
+
+Every such message is ``std_msgs/Header header`` (int32 sec, uint32 nanosec, string frame_id),
+optionally more strings (Odometry's child_frame_id), then float64 values (nested Point,
+Quaternion, Vector3 and covariance arrays flatten to a run of doubles in field order), then
+optionally a few one-byte fields (bool, uint8: fleet_msgs/HandState's flags).
+
+The encoding (OMG DDS-XTypes 1.3, 7.4.1 "plain CDR", what ROS 2 middlewares send for ROS types):
+a 4-byte encapsulation header (0x00 0x01 = little endian, 0x00 0x00 = big endian, options 0),
+then fields aligned to their size counted from the end of that header; a string is a uint32
+length that includes the terminating NUL, then the bytes. Anything else (XCDR2, truncated data,
+a string without its NUL) raises :class:`CdrError` with the reason.
+
+Pure Python + numpy, no ROS import: unit-tested on its own, and against rclpy's serializer.
+"""
+from __future__ import annotations
+
+import struct
+from typing import Tuple
+
+import numpy as np
+
+ENCAPSULATION_LE = b'\x00\x01\x00\x00'
+_BODY = 4                                 # offsets below are from the end of the encapsulation
+_INT_PAIR = {'<': struct.Struct('<iI'), '>': struct.Struct('>iI')}
+_UINT32 = {'<': struct.Struct('<I'), '>': struct.Struct('>I')}
+_FLOAT64 = {'<': np.dtype('<f8'), '>': np.dtype('>f8')}
+NS_PER_S = 1_000_000_000
+
+
+class CdrError(ValueError):
+    """The bytes are not a plain-CDR message of the expected shape; the text says why."""
+
+
+def _aligned(offset: int, size: int) -> int:
+    return offset + (-offset) % size
+
+
+def decode_stamped(data: bytes, n_strings: int, n_doubles: int) -> Tuple[int, Tuple[bytes, ...], np.ndarray]:
+    """-> (stamp [ns], the strings as bytes without NUL (frame_id first), float64 values (n_doubles,)).
+
+    The doubles are a read-only view of ``data``; copy what you keep beyond the callback's data.
+    """
+    size = len(data)
+    if size < _BODY + 12:
+        raise CdrError(f'serialized message of {size} bytes is too short')
+    kind = data[1]
+    if data[0] != 0 or kind not in (0, 1):
+        raise CdrError(f'unsupported CDR encapsulation 0x{data[0]:02x}{data[1]:02x} '
+                       '(plain CDR 0x0000 or 0x0001 expected)')
+    endian = '<' if kind == 1 else '>'
+    sec, nanosec = _INT_PAIR[endian].unpack_from(data, _BODY)
+    offset = 8                             # after the stamp, relative to the body
+    strings = []
+    read_uint32 = _UINT32[endian].unpack_from
+    for _ in range(n_strings):
+        offset = _aligned(offset, 4)
+        if _BODY + offset + 4 > size:
+            raise CdrError('serialized message ends inside a string length')
+        (length,) = read_uint32(data, _BODY + offset)
+        start = _BODY + offset + 4
+        if length == 0 or start + length > size:
+            raise CdrError(f'string length {length} does not fit the {size}-byte message')
+        if data[start + length - 1] != 0:
+            raise CdrError('string is not NUL-terminated')
+        strings.append(bytes(data[start:start + length - 1]))
+        offset += 4 + length
+    offset = _aligned(offset, 8)
+    needed = _BODY + offset + 8 * n_doubles
+    if needed > size:
+        raise CdrError(f'serialized message of {size} bytes is shorter than its {n_doubles} float64 '
+                       f'fields need ({needed} bytes)')
+    doubles = np.frombuffer(data, dtype=_FLOAT64[endian], count=n_doubles, offset=_BODY + offset)
+    return sec * NS_PER_S + nanosec, tuple(strings), doubles
+
+
+class StampedEncoder:
+    """Encodes one message shape with fixed strings (e.g. one vehicle's frames) little-endian.
+
+    The header bytes are laid out once; :meth:`encode` writes the stamp, the doubles and the
+    trailing one-byte fields (``n_octets`` of them).
+    """
+
+    def __init__(self, strings: Tuple[str, ...], n_doubles: int, n_octets: int = 0):
+        prefix = bytearray(ENCAPSULATION_LE + bytes(8))          # stamp written per message
+        for text in strings:
+            raw = text.encode('utf-8') + b'\x00'
+            prefix += bytes((-(len(prefix) - _BODY)) % 4)       # align the length to 4
+            prefix += _UINT32['<'].pack(len(raw)) + raw
+        prefix += bytes((-(len(prefix) - _BODY)) % 8)           # align the doubles to 8
+        self._octets_at = len(prefix) + 8 * n_doubles
+        self._buffer = bytearray(prefix) + bytes(8 * n_doubles + n_octets)
+        self._doubles = np.frombuffer(self._buffer, dtype='<f8', count=n_doubles, offset=len(prefix))
+        self.n_doubles = n_doubles
+        self.n_octets = n_octets
+
+    def encode(self, t_ns: int, doubles, octets: bytes = b'') -> bytes:
+        """``doubles``: n_doubles values (anything numpy can assign); ``octets``: n_octets bytes
+        (bool fields as 0/1); -> serialized message."""
+        sec, nanosec = divmod(int(t_ns), NS_PER_S)
+        _INT_PAIR['<'].pack_into(self._buffer, _BODY, sec, nanosec)
+        self._doubles[:] = doubles
+        if len(octets) != self.n_octets:
+            raise ValueError(f'need {self.n_octets} one-byte fields, got {len(octets)}')
+        self._buffer[self._octets_at:] = octets
+        return bytes(self._buffer)
