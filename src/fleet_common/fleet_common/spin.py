@@ -36,7 +36,11 @@ def spin(nodes, executor=None) -> None:
     profiler = None
     if profile_dir:  # cProfile the callbacks of this process (AUV_FLEET_PROFILE_DIR=/tmp/prof)
         import cProfile
-        profiler = cProfile.Profile()
+        import time
+        # AUV_FLEET_PROFILE_CLOCK=cpu counts CPU time (what the node costs the machine) instead of
+        # wall time (which, on a busy machine, includes waiting while other processes run).
+        cpu_clock = os.environ.get('AUV_FLEET_PROFILE_CLOCK', 'wall') == 'cpu'
+        profiler = cProfile.Profile(time.thread_time) if cpu_clock else cProfile.Profile()
         profiler.enable()
     try:
         # spin() of the EventsExecutor does not return on shutdown (rclpy 7): loop on spin_once.

@@ -137,11 +137,14 @@ def run(args) -> int:
     sim_parameters = scn.simulator_parameters(scenario)
     if record:  # the recorder reads odometry too: do not start the clock before it is connected
         sim_parameters['startup_state_readers'] += 1
+    # use_sim_time false everywhere: no node of ours reads its ROS clock (message stamps drive every
+    # computation, wall-clock timeouts use the steady clock), so true would only add a /clock
+    # subscription per node, about 0.1 ms of CPU each per step.
     sim_params = scn.write_params_file(params_dir / 'fleet_sim.yaml', sim_parameters, False)
     ctrl_params = scn.write_params_file(params_dir / 'hand_position_controller.yaml',
-                                        scn.controller_parameters(scenario), True)
+                                        scn.controller_parameters(scenario), False)
     sup_params = scn.write_params_file(params_dir / 'nsb_supervisor.yaml',
-                                       scn.supervisor_parameters(scenario), True)
+                                       scn.supervisor_parameters(scenario), False)
 
     interrupted = {'signal': None}
 
