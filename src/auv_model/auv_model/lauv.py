@@ -23,11 +23,16 @@ Speed: every term of n(zeta) other than the |.| damping and g(R) is a constant l
 zeta, so n(zeta) is evaluated as ONE matrix product of the feature row
 ``[zeta, zeta*|zeta|, zeta (x) zeta, R^T e3]`` with a constant (51, 6) matrix that is built once, readably,
 from Fossen's matrices (``_coriolis_rb_matrix``, ``_coriolis_added_matrix``, ``damping_matrices``...).
-Likewise R(q) and q (x) [0, omega] are constant quadratic / bilinear forms.
+Likewise R(q) and q (x) [0, omega] are constant quadratic / bilinear forms. The integrator goes one step
+further (see ``LauvModel._build_flow``): the whole packed derivative is a constant matrix times the distinct
+monomials of [q, zeta, |zeta|, tau, V_c], and each RK4 stage (state update included) is one gather, two
+products and one matrix product on a state-major work buffer, because at small fleets numpy's per-call
+overhead, not arithmetic, is the cost.
 """
 
 from __future__ import annotations
 
+import itertools
 from dataclasses import dataclass
 from typing import NamedTuple, Optional
 
@@ -226,6 +231,67 @@ class StateDerivative(NamedTuple):
 
 
 # ---------------------------------------------------------------------------------------------------
+# integrator work buffer: state-major, one row per base quantity, one column per vehicle
+# ---------------------------------------------------------------------------------------------------
+
+class _StateRows(NamedTuple):
+    """Where the quaternion and zeta_r = [nu_r, omega] rows of a state live in the work buffer."""
+
+    q: slice
+    zeta: slice
+
+
+_ROW_ONE = 0                      # constant 1 (second factor of the linear monomials)
+_ROWS_Y = slice(1, 11)            # RK4 stage state [q(4), nu_r(3), omega(3)] (the flow does not use eta)
+_ROWS_ACC = slice(11, 24)         # running RK4 increment, packed order
+_ROWS_X0 = slice(24, 37)          # state at the start of the step, packed [eta(3), q(4), nu_r(3), omega(3)]
+_ROWS_ABS = slice(37, 43)         # |zeta_r| of the state being differentiated
+_ROWS_TAU = slice(43, 46)         # [thrust, pitch moment, yaw moment], held over the call
+_ROWS_VC = slice(46, 49)          # current V_c (NED)
+_NB = 49
+_ROWS_Y_STATE = _StateRows(q=slice(_ROWS_Y.start, _ROWS_Y.start + 4), zeta=slice(_ROWS_Y.start + 4, _ROWS_Y.stop))
+_ROWS_X0_STATE = _StateRows(q=slice(_ROWS_X0.start + 3, _ROWS_X0.start + 7),
+                            zeta=slice(_ROWS_X0.start + 7, _ROWS_X0.stop))
+
+#: base quantities the flow's monomials are made of (this order also makes monomials canonical)
+_SYMBOLS = (("one",) + tuple(f"q{a}" for a in range(4)) + tuple(f"z{j}" for j in range(6))
+            + tuple(f"a{j}" for j in range(6)) + tuple(f"tau{j}" for j in range(3))
+            + tuple(f"vc{j}" for j in range(3)) + tuple(f"x0_{i}" for i in range(13))
+            + tuple(f"acc_{i}" for i in range(13)))
+
+
+def _work_rows(state_rows: _StateRows) -> dict:
+    """symbol -> work-buffer row, with q and zeta read from ``state_rows``."""
+    rows = {"one": _ROW_ONE}
+    for name, start, count in (("q", state_rows.q.start, 4), ("z", state_rows.zeta.start, 6),
+                               ("a", _ROWS_ABS.start, 6), ("tau", _ROWS_TAU.start, 3),
+                               ("vc", _ROWS_VC.start, 3), ("x0_", _ROWS_X0.start, 13),
+                               ("acc_", _ROWS_ACC.start, 13)):
+        rows.update({f"{name}{i}": start + i for i in range(count)})
+    assert set(rows) == set(_SYMBOLS)
+    return rows
+
+
+class _Flow(NamedTuple):
+    """d x/dt = k_map @ f, f[c] = product of the factors of monomials[c], gathered from the work buffer
+    by ``idx_*`` (first factors, second factors (1 for linear monomials), third factors of the cubic tail)."""
+
+    monomials: tuple
+    k_map: np.ndarray       # (13, NF)
+    idx_x0: np.ndarray      # gather indices with the state in the x0 rows
+    idx_y: np.ndarray       # ... in the stage-state rows
+    n_cubic: int            # the last n_cubic monomials have three factors
+
+
+if hasattr(np, "vecdot"):                      # numpy >= 2.0: one call
+    def _sum_squares(a: np.ndarray) -> np.ndarray:
+        return np.vecdot(a, a, axis=0)
+else:  # pragma: no cover
+    def _sum_squares(a: np.ndarray) -> np.ndarray:
+        return np.einsum("in,in->n", a, a)
+
+
+# ---------------------------------------------------------------------------------------------------
 # the model
 # ---------------------------------------------------------------------------------------------------
 
@@ -334,7 +400,8 @@ class LauvModel:
             self._B[act] = b
         self._MINV_B_T = {act: (self.M_inv @ b).T.copy() for act, b in self._B.items()}
 
-        self._FLOW_MAP_T = np.ascontiguousarray(self._flow_map().T)      # (13, 124)
+        self._flows = {act: self._build_flow(act) for act in ACTUATIONS}   # d x/dt = K f (integrator)
+        self._rk4_cache = {}
         self._fin_gain = np.array([abs(p.M_ds), abs(p.N_dr)]) * p.fin_max_rad   # |M|, |N| max at u = 1 m/s
 
     # -- input side ------------------------------------------------------------------------------
@@ -406,84 +473,169 @@ class LauvModel:
     #   d eta/dt  = R(q) nu_r + V_c                       (R(q) quadratic in q: _G_ROT)
     #   d q/dt    = 0.5 q (x) [0, omega]                  (bilinear in q, omega: _E_QDOT)
     #   d zeta/dt = M^-1 B tau - M^-1 n(zeta, R(q))       (n: _N_MAP, with b = R^T e3 quadratic in q)
-    # so every right-hand side is a constant linear map of the per-vehicle features
-    #   [zeta, zeta|zeta|, zeta(x)zeta, q(x)q, (q(x)q)(x)nu_r, q(x)omega]   (6 + 6 + 36 + 16 + 48 + 12 = 124)
-    # plus the constant (over a ZOH step) term [V_c, 0, M^-1 B tau]. _FLOW_MAP_T (13, 124) is built once
-    # from the readable pieces above, and one derivative is ~8 numpy calls writing into a reused buffer
-    # (state-major layout inside the integrator: x is (13, n), features (124, n)).
+    # so d x/dt is a constant linear combination of monomials in the base quantities
+    #   q_a, zeta_j, |zeta_j|, tau_j, V_c,i        (e.g. q_a q_b nu_j, q_a omega_l, zeta_j |zeta_j|, zeta_j zeta_k)
+    # _build_flow collects the coefficient of every distinct monomial from the readable pieces above into
+    # K (13, NF):  d x/dt = K f,  f = the monomials' values (NF, n).
     # In the integrator R(q) is used in its homogeneous form |q|^2 R without the division: the flow
     # keeps |q| = 1 exactly, so this is the same ODE on the solution and RK4 keeps its order.
-    _NF = 124
+    #
+    # Cost at small fleets is the number of numpy calls, so the integrator works in one state-major buffer
+    # (a row per base quantity, a column per vehicle; rows _ROW_* at module level) and evaluates f with one gather
+    # (``take``) of the factors and two products. The RK4 stage updates are linear in the stage derivative,
+    # so they are folded into the same matrix product: the start state x0 and the running increment acc
+    # are extra (linear) monomials, and stage s computes in ONE product (_rk4_maps)
+    #   s = 1:  y = x0 + dt/2 k1,  acc = dt/6 k1
+    #   s = 2:  y = x0 + dt/2 k2,  acc += dt/3 k2
+    #   s = 3:  y = x0 + dt k3,    acc += dt/3 k3
+    #   s = 4:  x0 <- x0 + acc + dt/6 k4      (= x0 + dt/6 (k1 + 2 k2 + 2 k3 + k4)), then q renormalized,
+    # k_s = K f(stage state). That is 5 numpy calls per stage plus 3 per step for the renormalization.
 
-    def _flow_map(self) -> np.ndarray:
-        k = np.zeros((self._NF, 13))
-        m = self._N_MAP_MINV                                   # (51, 6): rows zeta, zeta|zeta|, zz, b
-        k[0:48, 7:13] = -m[:48]
-        k[48:64, 7:13] = -_G_ROT[:, 6:9] @ m[48:51]            # b = R^T e3 = third row of R(q)
-        # eta_dot_i = sum_ab,j (q_a q_b) G[ab, 3i + j] nu_j  ->  row (ab, j), column i
-        k[64:112, 0:3] = _G_ROT.reshape(16, 3, 3).transpose(0, 2, 1).reshape(48, 3)
-        k[112:124, 3:7] = _E_QDOT
-        return k
+    def _build_flow(self, actuation: str) -> "_Flow":
+        """The packed flow d x/dt = K f for one actuation, with the gather indices of its monomials f."""
+        coef = {}
 
-    def _buffers(self, n: int):
-        # feature-major layout (124, n): every feature is a contiguous row over the fleet, so the work is
-        # column arithmetic on (n,) rows and large fleets stay cache friendly.
-        feats = np.empty((self._NF, n))
-        views = (feats[0:6], feats[6:12], feats[12:48].reshape(6, 6, n), feats[48:64].reshape(4, 4, n),
-                 feats[48:64].reshape(16, 1, n), feats[64:112].reshape(16, 3, n), feats[112:124].reshape(4, 3, n))
-        assert all(np.shares_memory(v, feats) for v in views)   # the reshapes must be views, not copies
-        return feats, views
+        def add(row: int, value: float, *factors: str) -> None:
+            if value != 0.0:
+                key = tuple(sorted(factors, key=_SYMBOLS.index))      # q0 q1 == q1 q0: one monomial
+                coef.setdefault(key, np.zeros(13))[row] += value
 
-    def _deriv(self, x: np.ndarray, const: np.ndarray, buf) -> np.ndarray:
-        """Packed derivative (13, n) of x (13, n) (state-major); const = [V_c; 0; M^-1 B tau] (13, n)."""
-        feats, (f_z, f_zabs, f_zz, f_qq, f_qq_col, f_qqnu, f_qw) = buf
-        q = x[3:7]
-        zeta = x[7:13]
-        f_z[...] = zeta
-        np.multiply(zeta, np.abs(zeta), out=f_zabs)
-        np.multiply(zeta[:, None], zeta[None, :], out=f_zz)            # zeta_j zeta_k
-        np.multiply(q[:, None], q[None, :], out=f_qq)                  # q_a q_b
-        np.multiply(f_qq_col, zeta[None, 0:3], out=f_qqnu)             # q_a q_b nu_j
-        np.multiply(q[:, None], zeta[None, 3:6], out=f_qw)             # q_a omega_l
-        return self._FLOW_MAP_T @ feats + const
+        g = _G_ROT.reshape(4, 4, 3, 3)       # |q|^2 R_ij = sum_ab g[a, b, i, j] q_a q_b
+        e = _E_QDOT.reshape(4, 3, 4)         # dq_i/dt = sum_al e[a, l, i] q_a omega_l
+        quats = list(itertools.product(range(4), range(4)))
+        # d eta/dt = |q|^2 R(q) nu_r + V_c
+        for i in range(3):
+            add(i, 1.0, f"vc{i}")
+            for (a, b), j in itertools.product(quats, range(3)):
+                add(i, g[a, b, i, j], f"q{a}", f"q{b}", f"z{j}")
+        # d q/dt = 0.5 q (x) [0, omega]
+        for i, a, l in itertools.product(range(4), range(4), range(3)):
+            add(3 + i, e[a, l, i], f"q{a}", f"z{3 + l}")
+        # d zeta/dt = M^-1 B tau - M^-1 n(zeta, R):  n = [zeta, zeta|zeta|, zeta (x) zeta, b] @ N_MAP
+        m = self._N_MAP_MINV                  # (51, 6)
+        minv_b = self._MINV_B_T[actuation]    # (3, 6)
+        for i in range(6):
+            row = 7 + i
+            for j in range(3):
+                add(row, minv_b[j, i], f"tau{j}")
+            for j in range(6):
+                add(row, -m[j, i], f"z{j}")
+                add(row, -m[6 + j, i], f"z{j}", f"a{j}")
+                for k in range(6):
+                    add(row, -m[12 + 6 * j + k, i], f"z{j}", f"z{k}")
+            for l, (a, b) in itertools.product(range(3), quats):    # b_l = |q|^2 R_2l (third row of R)
+                add(row, -m[48 + l, i] * g[a, b, 2, l], f"q{a}", f"q{b}")
 
-    def _prepare(self, state: FleetState, tau, current_ned, actuation):
-        """const (13, n) = [V_c; 0; M^-1 B tau], constant over a zero-order-hold interval."""
-        self.input_matrix(actuation)
-        n = state.n
-        tau = np.broadcast_to(np.asarray(tau, dtype=float), (n, 3))
-        const = np.zeros((13, n))
+        monomials = [key for key, c in coef.items() if np.any(c != 0.0)]
+        monomials += [(f"x0_{i}",) for i in range(13)] + [(f"acc_{i}",) for i in range(13)]   # RK4 bookkeeping
+        monomials.sort(key=len)               # stable: linear, quadratic, then the cubic ones last
+        k_map = np.column_stack([coef.get(key, np.zeros(13)) for key in monomials])
+        n_cubic = sum(len(key) == 3 for key in monomials)
+        assert max(map(len, monomials)) <= 3
+
+        def gather_index(stage_rows):
+            rows = _work_rows(stage_rows)
+            first = [rows[key[0]] for key in monomials]
+            second = [rows[key[1]] if len(key) > 1 else _ROW_ONE for key in monomials]
+            third = [rows[key[2]] for key in monomials if len(key) == 3]
+            return np.array(first + second + third, dtype=np.intp)
+
+        return _Flow(tuple(monomials), k_map, gather_index(_ROWS_X0_STATE), gather_index(_ROWS_Y_STATE), n_cubic)
+
+    def _flow(self, actuation: str) -> "_Flow":
+        try:
+            return self._flows[actuation]
+        except KeyError:
+            raise ValueError(f"actuation must be one of {ACTUATIONS}, got {actuation!r}") from None
+
+    @staticmethod
+    def _work(state: FleetState, tau, current_ned) -> np.ndarray:
+        """The integrator buffer (_NB, n) with x0 = state, tau and V_c filled in (the rest zero).
+
+        tau and current_ned broadcast to (n, 3) like numpy arrays do (one row for all, or one per vehicle).
+        """
+        work = np.zeros((_NB, state.n))
+        work[_ROW_ONE] = 1.0
+        x0 = work[_ROWS_X0]
+        x0[0:3] = state.eta_ned.T
+        x0[3:7] = state.q_ned_body.T
+        x0[7:10] = state.nu_r_body.T
+        x0[10:13] = state.omega_body.T
+        work[_ROWS_TAU].T[...] = tau              # (n, 3) view: numpy broadcasting of tau
         if current_ned is not None:
-            const[0:3] = np.broadcast_to(np.asarray(current_ned, dtype=float), (n, 3)).T
-        const[7:13] = (tau @ self._MINV_B_T[actuation]).T
-        return const
+            work[_ROWS_VC].T[...] = current_ned
+        return work
+
+    @staticmethod
+    def _monomials(work: np.ndarray, flow: "_Flow", idx: np.ndarray, zeta: np.ndarray) -> np.ndarray:
+        """f (NF, n) of the state whose zeta rows are ``zeta`` (readable form of the integrator's inner loop)."""
+        np.abs(zeta, out=work[_ROWS_ABS])
+        t = work.take(idx, axis=0)
+        nf = flow.k_map.shape[1]
+        f = t[:nf] * t[nf:2 * nf]
+        f[nf - flow.n_cubic:] *= t[2 * nf:]
+        return f
+
+    def _rk4_maps(self, actuation: str, dt: float):
+        """The four RK4 stage matrices (see the comment above), cached per (actuation, dt)."""
+        key = (actuation, dt)
+        maps = self._rk4_cache.get(key)
+        if maps is None:
+            flow = self._flow(actuation)
+            k_map = flow.k_map
+            column = {key: c for c, key in enumerate(flow.monomials)}
+            pick_x0, pick_acc = np.zeros_like(k_map), np.zeros_like(k_map)   # x0 and acc as linear monomials
+            for i in range(13):
+                pick_x0[i, column[(f"x0_{i}",)]] = 1.0
+                pick_acc[i, column[(f"acc_{i}",)]] = 1.0
+            y = slice(3, 13)                  # stage state rows [q, nu_r, omega] of the packed state
+            h2, h3, h6 = dt / 2.0, dt / 3.0, dt / 6.0
+            maps = (np.vstack([pick_x0[y] + h2 * k_map[y], h6 * k_map]),
+                    np.vstack([pick_x0[y] + h2 * k_map[y], pick_acc + h3 * k_map]),
+                    np.vstack([pick_x0[y] + dt * k_map[y], pick_acc + h3 * k_map]),
+                    pick_x0 + pick_acc + h6 * k_map)
+            maps = tuple(np.ascontiguousarray(s) for s in maps)
+            if len(self._rk4_cache) >= 16:
+                self._rk4_cache.clear()
+            self._rk4_cache[key] = maps
+        return maps
 
     def state_derivative(self, state: FleetState, tau, current_ned=None, actuation: str = "moments"):
         """Time derivative of the state as a :class:`StateDerivative`."""
-        x = np.ascontiguousarray(state.to_array().T)
-        x[3:7] /= np.linalg.norm(x[3:7], axis=0)
-        d = self._deriv(x, self._prepare(state, tau, current_ned, actuation), self._buffers(state.n)).T
+        flow = self._flow(actuation)
+        work = self._work(state, tau, current_ned)
+        q = work[_ROWS_X0_STATE.q]
+        q /= np.linalg.norm(q, axis=0)
+        d = (flow.k_map @ self._monomials(work, flow, flow.idx_x0, work[_ROWS_X0_STATE.zeta])).T
         return StateDerivative(d[:, 0:3], d[:, 3:7], d[:, 7:10], d[:, 10:13])
 
-    def _rk4_packed(self, x, const, dt, steps):
-        """``steps`` RK4 steps on the state-major x (13, n)."""
-        f = self._deriv
-        buf = self._buffers(x.shape[1])
-        h2 = 0.5 * dt
-        h6 = dt / 6.0
+    @staticmethod
+    def _rk4_packed(work: np.ndarray, flow: "_Flow", maps, steps: int) -> None:
+        """``steps`` RK4 steps in place on the x0 rows of ``work``."""
+        n = work.shape[1]
+        t = np.empty((flow.idx_x0.size, n))          # gathered factors: first, second, third (cubic only)
+        f = np.empty((flow.k_map.shape[1], n))       # monomial values
+        nf = f.shape[0]
+        first, second, third = t[:nf], t[nf:2 * nf], t[2 * nf:]
+        cubic = f[nf - flow.n_cubic:]
+        abs_zeta = work[_ROWS_ABS]
+        stage_out = work[_ROWS_Y.start:_ROWS_ACC.stop]        # [y; acc], adjacent rows
+        x0, q0 = work[_ROWS_X0], work[_ROWS_X0_STATE.q]
+        zeta_x0, zeta_y = work[_ROWS_X0_STATE.zeta], work[_ROWS_Y_STATE.zeta]
+        s1, s2, s3, s4 = maps
+        stages = ((zeta_x0, flow.idx_x0, s1, stage_out),      # stage 1 reads the step's start state x0
+                  (zeta_y, flow.idx_y, s2, stage_out),
+                  (zeta_y, flow.idx_y, s3, stage_out),
+                  (zeta_y, flow.idx_y, s4, x0))
+        take, absolute, multiply, sqrt = work.take, np.abs, np.multiply, np.sqrt
         for _ in range(steps):
-            k1 = f(x, const, buf)
-            k2 = f(x + h2 * k1, const, buf)
-            k3 = f(x + h2 * k2, const, buf)
-            k4 = f(x + dt * k3, const, buf)
-            k2 += k3
-            k2 *= 2.0
-            k1 += k2
-            k1 += k4
-            x = x + h6 * k1                                   # x + dt/6 (k1 + 2 k2 + 2 k3 + k4)
-            q = x[3:7]
-            q /= np.sqrt(np.einsum("in,in->n", q, q))          # renormalize the quaternion after the step
-        return x
+            for zeta, idx, stage_map, out in stages:
+                absolute(zeta, out=abs_zeta)
+                take(idx, 0, t, "clip")               # (indices are in range; 'clip' avoids a buffered copy)
+                multiply(first, second, out=f)
+                multiply(cubic, third, out=cubic)
+                stage_map.dot(f, out)                  # (ndarray.dot: the cheapest BLAS call)
+            q0 /= sqrt(_sum_squares(q0))             # renormalize the quaternion after the step
 
     def rk4_step(self, state: FleetState, tau, dt: float, current_ned=None,
                  actuation: str = "moments") -> FleetState:
@@ -493,9 +645,12 @@ class LauvModel:
     def rk4_substeps(self, state: FleetState, tau, dt: float, steps: int, current_ned=None,
                      actuation: str = "moments") -> FleetState:
         """``steps`` RK4 steps of length dt with the same input (e.g. 10 x 10 ms per 10 Hz state)."""
-        const = self._prepare(state, tau, current_ned, actuation)
-        x = np.ascontiguousarray(state.to_array().T)
-        return FleetState.from_array(self._rk4_packed(x, const, float(dt), int(steps)).T)
+        flow = self._flow(actuation)
+        dt = float(dt)
+        work = self._work(state, tau, current_ned)
+        self._rk4_packed(work, flow, self._rk4_maps(actuation, dt), int(steps))
+        x = work[_ROWS_X0]
+        return FleetState(x[0:3].T, x[3:7].T, x[7:10].T, x[10:13].T)   # FleetState copies
 
     # -- outputs -------------------------------------------------------------------------------------
     def ground_velocity_ned(self, state: FleetState, current_ned=None) -> np.ndarray:

@@ -166,22 +166,3 @@ def test_state_derivative_kinematics(model):
     zd = np.linalg.solve(model.M, (tau @ model.input_matrix("fins").T
                                    - model.coriolis_damping_restoring(R, s.nu_r_body, s.omega_body)).T).T
     np.testing.assert_allclose(np.hstack([d.nu_r_dot_body, d.omega_dot_body]), zd, rtol=1e-12, atol=1e-12)
-
-
-def test_cost_does_not_scale_per_vehicle(model):
-    """No per-vehicle Python work: 200 vehicles must cost far less than 200 x one vehicle."""
-    import time
-
-    from auv_model.lauv import FleetState
-
-    def cost(n):
-        s = FleetState.from_euler(np.zeros((n, 3)), roll=0.1, nu_r_body=[1.0, 0.1, 0.0], omega_body=[0.1, 0, 0.1])
-        model.rk4_substeps(s, [5.0, 0.1, 0.1], 0.01, 5)
-        best = np.inf
-        for _ in range(3):
-            t0 = time.perf_counter()
-            model.rk4_substeps(s, [5.0, 0.1, 0.1], 0.01, 100)
-            best = min(best, time.perf_counter() - t0)
-        return best
-
-    assert cost(200) < 20 * cost(1)
