@@ -11,6 +11,11 @@ Structure used instead of generic SVDs on 3n x 3n matrices:
   pair involves an immovable (stale) vehicle; those rows u_k^T restrict a to the
   complement of span{u_k}: N12 x = 1 (x) P mean(x), P = I - U^+ U.
 
+Cost at small n is the number of numpy calls, not arithmetic: barycenter and
+path quantities (3-vectors) are plain floats (tasks.path_following, paths.jet,
+obstacle_avoidance), per-vehicle quantities one vectorized expression over all
+active rows, and what depends only on the active set is cached (_ActiveSet).
+
 Velocities are ground-referenced (see tasks.py). State: xi and p_v, advanced
 after mu is computed with a second-order Taylor step using the analytic
 xi_ddot and dv_LOS/dt (local error O(dt^3) under zero-order-held mu).
@@ -32,13 +37,13 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field, fields
-from typing import Any, Mapping, Optional, Sequence
+from typing import Any, Mapping, NamedTuple, Optional, Sequence
 
 import numpy as np
 
 from . import tasks
 from .obstacle_avoidance import AvoidanceConfig, ObstacleAvoidance, validate_obstacles
-from .paths import Path, PathFrame, closest_xi, path_frame, path_from_config
+from .paths import Path, closest_xi, path_frame, path_from_config
 
 
 def _check_positive(name: str, value: Any) -> float:
@@ -230,6 +235,18 @@ class NsbOutput:
     formation_radius: float           # r_f = max ||p_f,i|| (active slots)
 
 
+class _ActiveSet(NamedTuple):
+    """What depends only on which vehicles are active (cached per mask)."""
+
+    key: bytes              # mask.tobytes()
+    act: np.ndarray         # active fleet indices
+    m: int
+    all_active: bool
+    off_a: np.ndarray       # (m,3) active slots re-centered to sum to zero
+    r_f: float              # formation radius max ||p_f,i|| over off_a
+    col_of: np.ndarray      # (n,) fleet index -> COLAV column block, -1 if stale
+
+
 class NsbSupervisor:
     """Central NSB supervisor. step() computes mu from the current state, then
     advances (xi, p_v) by dt."""
@@ -243,6 +260,9 @@ class NsbSupervisor:
         self.p_v_ned = np.full(3, np.nan)
         self.initialized = False
         self._mask = np.ones(config.n, dtype=bool)
+        self._active_sets: dict = {}
+        self._all_active = np.ones(config.n, dtype=bool)
+        self._all_active.setflags(write=False)
 
     @property
     def n(self) -> int:
@@ -270,17 +290,40 @@ class NsbSupervisor:
         arr = np.asarray(a, dtype=float)
         if arr.shape != (self.n, 3):
             raise ValueError(f"{name} must have shape ({self.n}, 3) (got {arr.shape})")
-        if not np.all(np.isfinite(arr)):
+        if not np.isfinite(arr).all():
             raise ValueError(f"{name} contains non-finite values")
         return arr
 
     def _check_mask(self, active_mask) -> np.ndarray:
         if active_mask is None:
-            return np.ones(self.n, dtype=bool)
+            return self._all_active         # read-only, shared
         mask = np.asarray(active_mask, dtype=bool)
         if mask.shape != (self.n,):
             raise ValueError(f"active_mask must have shape ({self.n},) (got {mask.shape})")
         return mask
+
+    def _active_set(self, mask: np.ndarray) -> _ActiveSet:
+        """Per active set (cached): indices, re-centered offsets, r_f, COLAV columns."""
+        key = mask.tobytes()
+        s = self._active_sets.get(key)
+        if s is None:
+            if len(self._active_sets) >= 64:
+                self._active_sets.clear()
+            act = np.flatnonzero(mask)
+            m = int(act.size)
+            col_of = np.full(self.n, -1)
+            col_of[act] = np.arange(m)
+            if m:
+                off = self.config.formation_offsets_path[act]
+                off_a = off - off.mean(axis=0)
+                r_f = float(np.max(np.linalg.norm(off_a, axis=1)))
+            else:
+                off_a, r_f = np.zeros((0, 3)), 0.0
+            for a in (act, off_a, col_of):
+                a.setflags(write=False)
+            s = _ActiveSet(key, act, m, m == self.n, off_a, r_f, col_of)
+            self._active_sets[key] = s
+        return s
 
     # --- update --------------------------------------------------------------
 
@@ -296,7 +339,7 @@ class NsbSupervisor:
             raise ValueError(f"dt must be > 0 (got {dt!r})")
         obs = validate_obstacles(obstacles)
         if obstacle_ids is None:
-            ids = np.arange(obs.shape[0])
+            ids = range(obs.shape[0])
         else:
             ids = np.asarray(obstacle_ids, dtype=int).reshape(-1)
             if ids.shape[0] != obs.shape[0]:
@@ -305,110 +348,115 @@ class NsbSupervisor:
         if not self.initialized:
             self.initialize(p, mask)
         n = self.n
-        act = np.flatnonzero(mask)
-        m = act.size
+        aset = self._active_set(mask)
+        act, m = aset.act, aset.m
 
         # keep p_b - p_v continuous when the active set changes
-        if not np.array_equal(mask, self._mask) and m > 0:
+        if aset.key != self._mask.tobytes() and m > 0:
             if np.any(self._mask):
                 self.p_v_ned = self.p_v_ned + p[act].mean(axis=0) - p[self._mask].mean(axis=0)
             else:                       # fleet back after none was active: re-seat p_v
                 self.p_v_ned = p[act].mean(axis=0)
         self._mask = mask.copy()
 
-        zeros = np.zeros((n, 3))
         frame = path_frame(cfg.path, self.xi)
         offsets = cfg.formation_offsets_path
         if m == 0:
             self._avoid.reset()
+            zeros = np.zeros((n, 3))
             desired = frame.p + offsets @ frame.R.T
-            return self._output(zeros, 0.0, 0.0, p.mean(axis=0), frame, None, None,
+            return self._output(zeros, 0.0, 0.0, p.mean(axis=0), (0.0, 0.0, 0.0), None,
                                 tasks.ColavPairs(np.zeros(0, int), np.zeros(0, int),
                                                  np.zeros(0), np.zeros((0, 3))),
                                 None, np.zeros(3), np.zeros(3), desired, zeros, zeros, zeros,
                                 zeros, zeros, mask, 0.0)
 
-        pa, va = p[act], v[act]
-        off_a = offsets[act] - offsets[act].mean(axis=0)
-        r_f = float(np.max(np.linalg.norm(off_a, axis=1)))
-        p_b, pdot_b = pa.mean(axis=0), va.mean(axis=0)
+        pa, va = (p, v) if aset.all_active else (p[act], v[act])
+        off_a, r_f = aset.off_a, aset.r_f
+        p_b, pdot_b = pa.sum(axis=0) / m, va.sum(axis=0) / m      # barycenter and its rate
 
         # path following (18), (39), (32) and analytic derivatives
-        e0 = tasks.path_error_position(frame, p_b)
-        xi_dot = tasks.xi_dot_law(frame, e0, cfg.u_los, cfg.delta_0, cfg.k_xi)
-        e, e_dot = tasks.path_error(frame, p_b, pdot_b, xi_dot)
-        xi_ddot = tasks.xi_ddot_law(frame, e, e_dot, xi_dot, cfg.u_los, cfg.delta_0, cfg.k_xi)
-        v_los, dv_los = tasks.los_velocity(frame, e, e_dot, xi_dot, cfg.u_los, cfg.delta_0)
+        pf = tasks.path_following(frame, p_b, pdot_b, cfg.u_los, cfg.delta_0, cfg.k_xi)
+        xi_dot, xi_ddot = pf.xi_dot, pf.xi_ddot
+        v_los, dv_los = list(pf.v_los), list(pf.dv_los)
         if cfg.max_vertical_speed_mps is not None:
-            vz, slope = tasks.soft_limit(float(v_los[2]), cfg.max_vertical_speed_mps)
+            vz, slope = tasks.soft_limit(v_los[2], cfg.max_vertical_speed_mps)
             v_los[2], dv_los[2] = vz, slope * dv_los[2]
 
         # obstacle avoidance (40)-(46): replace x,y of v_LOS and dv_LOS
-        tangent_heading = float(frame.psi)
-        oa = self._avoid.step(p_b, pdot_b, v_los, dv_los, tangent_heading, obs, ids, r_f)
+        p_b_f, pdot_b_f = p_b.tolist(), pdot_b.tolist()
+        oa = self._avoid.step(p_b_f, pdot_b_f, v_los, dv_los, float(frame.psi), obs, ids, r_f)
         if oa.active:
-            v_los = np.concatenate([oa.v_xy, v_los[2:]])
-            dv_los = np.concatenate([oa.dv_xy, dv_los[2:]])
+            v_los[:2], dv_los[:2] = oa.v_xy.tolist(), oa.dv_xy.tolist()
 
-        s3 = tasks.path_acceleration(v_los, dv_los, pdot_b, self.p_v_ned, p_b,
+        p_v = np.asarray(self.p_v_ned, dtype=float).tolist()
+        s3 = tasks.path_acceleration(v_los, dv_los, pdot_b_f, p_v, p_b_f,
                                      g.lambda_p3, g.lambda_i3)                # (31)
-        v3 = np.broadcast_to(s3, (m, 3))                                      # (38)
+        v3 = np.full((m, 3), s3)                                              # (38)
 
         # formation (28)
         if m >= 2:
             ft = tasks.formation_acceleration(pa, va, off_a, frame, xi_dot, xi_ddot,
-                                              g.v2_max, g.lambda_p2, g.lambda_d2)
-            v2 = ft.v2
+                                              g.v2_max, g.lambda_p2, g.lambda_d2,
+                                              p_b=p_b, pdot_b=pdot_b)
+            v2, sigma_d = ft.v2, ft.sigma_d
         else:
             ft = None
-            v2 = np.zeros((m, 3))
+            v2, sigma_d = np.zeros((m, 3)), off_a @ frame.R.T
 
         # COLAV (23), over movable (active) columns; stale vehicles are fixed points
         pairs = tasks.find_colav_pairs(p, cfg.d_colav, mask)
-        col_of = np.full(n, -1)
-        col_of[act] = np.arange(m)
         if pairs.count:
+            col_of = aset.col_of
             v1, J1, J1p = tasks.colav_acceleration(pairs, v, cfg.d_colav, g.lambda_p1,
                                                    g.lambda_d1, col_of, m, cfg.pinv_rtol)
             n1_v2 = tasks.null1_apply(J1, J1p, v2)
             # N12: only rows touching an immovable vehicle constrain the barycenter
             mixed = (col_of[pairs.i] < 0) | (col_of[pairs.j] < 0)
-            n12_v3 = tasks.null12_apply(pairs.u[mixed], v3, cfg.pinv_rtol) if np.any(mixed) else v3
-        else:
+            n12_v3 = (tasks.null12_apply(pairs.u[mixed], v3, cfg.pinv_rtol) if mixed.any()
+                      else v3.copy())
+        else:                           # N1 = I: copies, so no two outputs share memory
             v1 = np.zeros((m, 3))
-            n1_v2 = v2
-            n12_v3 = v3
+            n1_v2 = v2.copy()
+            n12_v3 = v3.copy()
         mu_a = v1 + n1_v2 + n12_v3                                            # (9)
 
-        def full(x):
-            out = np.zeros((n, 3))
-            out[act] = x
-            return out
+        if aset.all_active:             # every array above is fresh: hand them out
+            def full(x):
+                return x
+        else:
+            def full(x):
+                out = np.zeros((n, 3))
+                out[act] = x
+                return out
 
         mu = full(mu_a)
-        if not np.all(np.isfinite(mu)):
+        if not np.isfinite(mu).all():
             raise FloatingPointError("NSB produced a non-finite acceleration")
-        desired = frame.p + offsets @ frame.R.T
-        desired[act] = frame.p + off_a @ frame.R.T
-        out = self._output(mu, xi_dot, xi_ddot, p_b, frame, e, ft, pairs, oa, v_los, dv_los,
+        if aset.all_active:
+            desired = frame.p + sigma_d
+        else:
+            desired = frame.p + offsets @ frame.R.T
+            desired[act] = frame.p + sigma_d
+        out = self._output(mu, xi_dot, xi_ddot, p_b, pf.e, ft, pairs, oa, v_los, dv_los,
                            desired, full(v1), full(v2), full(v3), full(n1_v2), full(n12_v3),
                            mask, r_f)
 
         # advance the state after computing mu: 2nd-order Taylor with analytic rates
         self.xi = float(self.xi + xi_dot * dt + 0.5 * xi_ddot * dt * dt)
-        self.p_v_ned = self.p_v_ned + v_los * dt + 0.5 * dv_los * dt * dt   # (33)
+        self.p_v_ned = np.array([pv + vl * dt + 0.5 * dvl * dt * dt                  # (33)
+                                 for pv, vl, dvl in zip(p_v, v_los, dv_los)])
         return out
 
-    def _output(self, mu, xi_dot, xi_ddot, p_b, frame: PathFrame, e, ft, pairs, oa, v_los,
-                dv_los, desired, v1, v2, v3, n1_v2, n12_v3, mask, r_f) -> NsbOutput:
-        e = np.zeros(3) if e is None else e
+    def _output(self, mu, xi_dot, xi_ddot, p_b, e, ft, pairs, oa, v_los, dv_los, desired,
+                v1, v2, v3, n1_v2, n12_v3, mask, r_f) -> NsbOutput:
         m = int(np.count_nonzero(mask))
         return NsbOutput(
             mu_ned=mu, xi=float(self.xi), xi_dot=float(xi_dot), xi_ddot=float(xi_ddot),
-            p_v_ned=self.p_v_ned.copy(), barycenter_ned=np.asarray(p_b, float).copy(),
+            p_v_ned=np.array(self.p_v_ned, dtype=float), barycenter_ned=p_b,
             formation_error=ft.error_norm if ft is not None else 0.0,
             formation_error_task=ft.error_norm_task if ft is not None else 0.0,
-            path_error_path=e.copy(), path_error=float(np.linalg.norm(e)),
+            path_error_path=np.array(e, float), path_error=math.sqrt(sum(c * c for c in e)),
             colav_active=pairs.count > 0, formation_active=m >= 2, path_active=m >= 1,
             obstacle_avoidance_active=bool(oa.active) if oa is not None else False,
             colav_pairs=pairs.as_array(),
@@ -417,7 +465,7 @@ class NsbSupervisor:
             oa_side=oa.side if oa is not None else 0,
             oa_alpha=oa.alpha if oa is not None else 0.0,
             oa_in_disc=oa.in_disc if oa is not None else False,
-            v_los_ned=np.asarray(v_los, float).copy(), dv_los_ned=np.asarray(dv_los, float).copy(),
+            v_los_ned=np.array(v_los, float), dv_los_ned=np.array(dv_los, float),
             desired_positions_ned=desired, v1_ned=v1, v2_ned=v2, v3_ned=v3,
             n1_v2_ned=n1_v2, n12_v3_ned=n12_v3, active_mask=mask.copy(),
             formation_radius=float(r_f))

@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -61,64 +62,74 @@ def validate_obstacles(obstacles) -> np.ndarray:
     if obs.ndim != 2 or obs.shape[1] != 8:
         raise ValueError("obstacles must have rows [x, y, z, vx, vy, vz, radius, "
                          f"avoidance_radius] (got shape {obs.shape})")
-    if not np.all(np.isfinite(obs)):
+    if not np.isfinite(obs).all():
         raise ValueError("obstacles contain non-finite values")
-    if np.any(obs[:, 6] < 0.0):
+    if (obs[:, 6] < 0.0).any():
         raise ValueError("obstacles radius must be >= 0")
-    if np.any(obs[:, 7] < obs[:, 6]):
+    if (obs[:, 7] < obs[:, 6]).any():
         raise ValueError("obstacles avoidance_radius must be >= radius")
     return obs
 
 
+def _asin_branch(d: float, R: float):
+    """alpha = asin(R/d) and its slope -R / (d sqrt(d^2 - R^2)) (d kept just above R)."""
+    d = max(d, R * (1.0 + 1e-12))
+    a = math.asin(min(max(R / d, 0.0), 1.0))
+    return a, -R / (d * math.sqrt(d * d - R * R))
+
+
+def _cone_angle(d: float, R: float, cfg: AvoidanceConfig):
+    """Cone half-angle alpha(d) (41) and d alpha / d d at one distance d, R = r_o + r_f."""
+    if cfg.cone_profile == "paper":
+        return (math.pi / 2.0, 0.0) if d < R else _asin_branch(d, R)
+    k, cap, b = cfg.recovery_slope, cfg.recovery_cap_rad, cfg.blend_m
+    if d < R:                 # inside the disc: pi/2 + cap tanh(k (R - d)/cap)
+        t = math.tanh(k * (R - d) / cap)
+        return math.pi / 2.0 + cap * t, -k * (1.0 - t * t)
+    if d >= R + b:
+        return _asin_branch(d, R)
+    # cubic Hermite blend on [R, R + b] matching value and slope at both ends
+    f0, m0 = math.pi / 2.0, -k
+    f1, m1 = _asin_branch(R + b, R)
+    tt = (d - R) / b
+    t2, t3 = tt * tt, tt * tt * tt
+    h00, h10, h01, h11 = 2 * t3 - 3 * t2 + 1, t3 - 2 * t2 + tt, -2 * t3 + 3 * t2, t3 - t2
+    g00, g10, g01, g11 = 6 * t2 - 6 * tt, 3 * t2 - 4 * tt + 1, -6 * t2 + 6 * tt, 3 * t2 - 2 * tt
+    return (h00 * f0 + h10 * b * m0 + h01 * f1 + h11 * b * m1,
+            (g00 * f0 + g10 * b * m0 + g01 * f1 + g11 * b * m1) / b)
+
+
 def cone_angle(d, R, cfg: AvoidanceConfig):
-    """Cone half-angle alpha(d) (41) and d alpha / d d, vectorized over d and R = r_o + r_f."""
+    """Cone half-angle alpha(d) (41) and d alpha / d d, elementwise over d and R = r_o + r_f."""
     d = np.asarray(d, dtype=float)
     R = np.broadcast_to(np.asarray(R, dtype=float), d.shape)
-    alpha = np.empty_like(d)
-    slope = np.empty_like(d)
-    inside = d < R
-    out = ~inside
-
-    def asin_branch(dd, RR):
-        dd = np.maximum(dd, RR * (1.0 + 1e-12))
-        a = np.arcsin(np.clip(RR / dd, 0.0, 1.0))
-        s = -RR / (dd * np.sqrt(dd * dd - RR * RR))
-        return a, s
-
-    if cfg.cone_profile == "paper":
-        alpha[inside], slope[inside] = math.pi / 2.0, 0.0
-        alpha[out], slope[out] = asin_branch(d[out], R[out])
-        return alpha, slope
-    k, cap, b = cfg.recovery_slope, cfg.recovery_cap_rad, cfg.blend_m
-    # inside the disc: pi/2 + cap tanh(k (R - d)/cap)
-    t = np.tanh(k * (R[inside] - d[inside]) / cap)
-    alpha[inside] = math.pi / 2.0 + cap * t
-    slope[inside] = -k * (1.0 - t * t)
-    far = out & (d >= R + b)
-    alpha[far], slope[far] = asin_branch(d[far], R[far])
-    mid = out & ~far
-    if np.any(mid):
-        Rm = R[mid]
-        f0, m0 = math.pi / 2.0, -k
-        f1, m1 = asin_branch(Rm + b, Rm)
-        tt = (d[mid] - Rm) / b
-        t2, t3 = tt * tt, tt * tt * tt
-        h00, h10, h01, h11 = 2 * t3 - 3 * t2 + 1, t3 - 2 * t2 + tt, -2 * t3 + 3 * t2, t3 - t2
-        alpha[mid] = h00 * f0 + h10 * b * m0 + h01 * f1 + h11 * b * m1
-        g00, g10, g01, g11 = 6 * t2 - 6 * tt, 3 * t2 - 4 * tt + 1, -6 * t2 + 6 * tt, 3 * t2 - 2 * tt
-        slope[mid] = (g00 * f0 + g10 * b * m0 + g01 * f1 + g11 * b * m1) / b
+    vals = [_cone_angle(x, r, cfg) for x, r in zip(d.ravel().tolist(), R.ravel().tolist())]
+    alpha = np.array([a for a, _ in vals], dtype=float).reshape(d.shape)
+    slope = np.array([s for _, s in vals], dtype=float).reshape(d.shape)
     return alpha, slope
 
 
-def _cone_offset(p_rel: np.ndarray, v_rel: np.ndarray) -> np.ndarray:
-    """|angle(-p_rel, v_rel)| row-wise (41)."""
-    crs = -p_rel[:, 0] * v_rel[:, 1] + p_rel[:, 1] * v_rel[:, 0]
-    dot = -(p_rel[:, 0] * v_rel[:, 0] + p_rel[:, 1] * v_rel[:, 1])
-    return np.abs(np.arctan2(crs, dot))
+def _cone_offset(px: float, py: float, vx: float, vy: float) -> float:
+    """|angle(-p_rel, v)| (41), p_rel = (px, py), v = (vx, vy)."""
+    return abs(math.atan2(-px * vy + py * vx, -(px * vx + py * vy)))
 
 
-def _wrap(a):
-    return (np.asarray(a) + math.pi) % (2.0 * math.pi) - math.pi
+def _wrap(a: float) -> float:
+    return (a + math.pi) % (2.0 * math.pi) - math.pi
+
+
+class _Cone(NamedTuple):
+    """Collision-cone quantities of one obstacle at the current barycenter."""
+
+    px: float          # p_rel = p_b - p_o (horizontal)
+    py: float
+    vox: float         # obstacle velocity
+    voy: float
+    d: float           # ||p_rel||
+    R: float           # r_o + r_f
+    alpha: float       # cone half-angle (41)
+    slope: float       # d alpha / d d
+    valid: bool        # p_rel and v_rel nonzero
 
 
 @dataclass(frozen=True)
@@ -134,7 +145,10 @@ class AvoidanceResult:
 
 
 class ObstacleAvoidance:
-    """Stateful selector + (42)-(46) for the barycenter; call step() once per update."""
+    """Stateful selector + (42)-(46) for the barycenter; call step() once per update.
+
+    Obstacles are few (a handful per mission), so they are screened one by one with
+    float arithmetic rather than with numpy calls over the obstacle rows."""
 
     def __init__(self, cfg: AvoidanceConfig):
         if cfg.cone_profile not in ("c1", "paper"):
@@ -150,84 +164,98 @@ class ObstacleAvoidance:
         self.side: int = 0
         self.last_v_xy = np.zeros(2)
 
-    def step(self, p_b: np.ndarray, pdot_b: np.ndarray, v_los: np.ndarray,
-             dv_los: np.ndarray, tangent_heading: float, obstacles: np.ndarray,
-             ids: np.ndarray, r_f: float) -> AvoidanceResult:
+    def _in_cone(self, c: _Cone, vx: float, vy: float) -> bool:
+        """Conflict (41) for a velocity (vx, vy) relative to the obstacle of cone c."""
+        return c.valid and c.alpha > self.cfg.alpha_min_rad and \
+            _cone_offset(c.px, c.py, vx, vy) <= c.alpha
+
+    def _inactive(self, v_los, dv_los) -> AvoidanceResult:
+        self.reset()
+        return AvoidanceResult(False, -1, -1, 0, 0.0, False,
+                               np.array([float(v_los[0]), float(v_los[1])]),
+                               np.array([float(dv_los[0]), float(dv_los[1])]))
+
+    def step(self, p_b, pdot_b, v_los, dv_los, tangent_heading: float, obstacles: np.ndarray,
+             ids, r_f: float) -> AvoidanceResult:
+        """p_b, pdot_b, v_los, dv_los: 3-vectors (arrays or float sequences)."""
         cfg = self.cfg
-        inactive = AvoidanceResult(False, -1, -1, 0, 0.0, False, v_los[:2].copy(),
-                                   dv_los[:2].copy())
         if obstacles.shape[0] == 0:
-            self.reset()
-            return inactive
-        p_rel = p_b[:2] - obstacles[:, 0:2]                       # (k,2)
-        pdot_rel = pdot_b[:2] - obstacles[:, 3:5]                 # ground barycenter rate
-        v_rel = v_los[:2] - obstacles[:, 3:5]                     # LOS relative velocity
-        R = obstacles[:, 7] + r_f
-        d = np.hypot(p_rel[:, 0], p_rel[:, 1])
-        alpha, dalpha_dd = cone_angle(np.maximum(d, _EPS), R, cfg)
-        speed = np.hypot(v_rel[:, 0], v_rel[:, 1])
-        valid = (speed > _EPS) & (d > _EPS)
-        ang = _cone_offset(p_rel, v_rel)                          # |angle(-p_rel, v_rel)|
-        enter = valid & (ang <= alpha) & (alpha > cfg.alpha_min_rad)
-        stay = valid & (ang <= alpha + cfg.exit_margin_rad) & (alpha > cfg.alpha_min_rad
-                                                                 - cfg.alpha_margin_rad)
+            return self._inactive(v_los, dv_los)
+        bx, by = float(p_b[0]), float(p_b[1])
+        lx, ly = float(v_los[0]), float(v_los[1])
+        ids = ids.tolist() if isinstance(ids, np.ndarray) else list(ids)
+        cones, enter, stay = [], [], []
+        for x, y, _, vx, vy, _, _, r_avoid in obstacles.tolist():
+            px, py = bx - x, by - y
+            d = math.hypot(px, py)
+            R = r_avoid + r_f
+            alpha, slope = _cone_angle(max(d, _EPS), R, cfg)
+            vrx, vry = lx - vx, ly - vy                   # LOS relative velocity
+            valid = math.hypot(vrx, vry) > _EPS and d > _EPS
+            cones.append(_Cone(px, py, vx, vy, d, R, alpha, slope, valid))
+            # conflict (41); a looser test (hysteresis margins) to stay active
+            ang = _cone_offset(px, py, vrx, vry) if valid else math.inf
+            enter.append(ang <= alpha and alpha > cfg.alpha_min_rad)
+            stay.append(ang <= alpha + cfg.exit_margin_rad and
+                        alpha > cfg.alpha_min_rad - cfg.alpha_margin_rad)
         prev = None
         if self.active_id is not None:
-            hit = np.flatnonzero(ids == self.active_id)
-            prev = int(hit[0]) if hit.size else None
+            prev = ids.index(self.active_id) if self.active_id in ids else None
             # while avoiding, an obstacle is also in conflict if the velocity being
             # commanded (last avoidance velocity) heads into its cone
-            ang_cmd = _cone_offset(p_rel, self.last_v_xy[None, :] - obstacles[:, 3:5])
-            also = valid & (ang_cmd <= alpha) & (alpha > cfg.alpha_min_rad)
-            if prev is not None:
-                also[prev] = False
-            enter = enter | also
+            cx, cy = self.last_v_xy.tolist()
+            enter = [hit or (k != prev and self._in_cone(c, cx - c.vox, cy - c.voy))
+                     for k, (hit, c) in enumerate(zip(enter, cones))]
         cur = prev if (prev is not None and stay[prev]) else None
+        urgency = [c.alpha for c in cones]
+
+        def most_urgent(candidates):
+            return max(candidates, key=urgency.__getitem__)
+
         chosen = cur
         if cur is not None:
-            better = enter & (alpha > alpha[cur] + cfg.switch_margin_rad)
-            if np.any(better):
-                chosen = int(np.flatnonzero(better)[np.argmax(alpha[better])])
-        elif np.any(enter):
-            chosen = int(np.flatnonzero(enter)[np.argmax(alpha[enter])])
+            better = [k for k, hit in enumerate(enter)
+                      if hit and urgency[k] > urgency[cur] + cfg.switch_margin_rad]
+            if better:
+                chosen = most_urgent(better)
+        elif any(enter):
+            chosen = most_urgent([k for k, hit in enumerate(enter) if hit])
         if chosen is None:
-            self.reset()
-            return inactive
-        base = math.atan2(-p_rel[chosen, 1], -p_rel[chosen, 0])
+            return self._inactive(v_los, dv_los)
+        c = cones[chosen]
+        vrx, vry = lx - c.vox, ly - c.voy                     # v_rel of the chosen obstacle
+        sp = math.hypot(vrx, vry)
+        base = math.atan2(-c.py, -c.px)
         if chosen != cur:                       # (re)activation: pick the side once
             if self.active_id is not None:      # switching while avoiding: keep turning
                 ref = math.atan2(self.last_v_xy[1], self.last_v_xy[0])
             elif cfg.side_reference == "tangent":
                 ref = tangent_heading
             else:
-                ref = math.atan2(v_rel[chosen, 1], v_rel[chosen, 0])
+                ref = math.atan2(vry, vrx)
             # prefer an edge whose velocity does not head into another obstacle's cone,
             # then the one deviating least from the reference heading
             score = []
             for side in (1, -1):
-                psi_c = base + side * alpha[chosen]
-                v_c = speed[chosen] * np.array([math.cos(psi_c), math.sin(psi_c)]) \
-                    + obstacles[chosen, 3:5]
-                hits = valid & (alpha > cfg.alpha_min_rad) & (
-                    _cone_offset(p_rel, v_c[None, :] - obstacles[:, 3:5]) <= alpha)
-                hits[chosen] = False
-                score.append((int(np.count_nonzero(hits)), abs(float(_wrap(psi_c - ref)))))
+                psi_c = base + side * c.alpha
+                vcx, vcy = sp * math.cos(psi_c) + c.vox, sp * math.sin(psi_c) + c.voy
+                hits = sum(1 for k, o in enumerate(cones)
+                           if k != chosen and self._in_cone(o, vcx - o.vox, vcy - o.voy))
+                score.append((hits, abs(_wrap(psi_c - ref))))
             self.side = 1 if score[0] <= score[1] else -1
             self.active_id = int(ids[chosen])
-        c = chosen
         s = self.side
-        a = float(alpha[c])
-        pr, pd = p_rel[c], pdot_rel[c]
-        dd = max(float(d[c]), _EPS)
+        a = c.alpha
+        pdx, pdy = float(pdot_b[0]) - c.vox, float(pdot_b[1]) - c.voy   # ground barycenter rate
+        dd = max(c.d, _EPS)
         # (46) corrected: alpha_dot = alpha'(d) d_dot (= -R p.pdot/(d^2 sqrt(d^2-R^2)) for asin)
-        alpha_dot = float(dalpha_dd[c]) * float(pr @ pd) / dd
+        alpha_dot = c.slope * (c.px * pdx + c.py * pdy) / dd
         psi = base + s * a                                        # (44)
-        psi_dot = (pr[0] * pd[1] - pr[1] * pd[0]) / dd**2 + s * alpha_dot   # (45)
-        vr = v_rel[c]
-        sp = float(speed[c])
-        sp_dot = float(vr @ dv_los[:2]) / sp                      # d||v_rel||/dt, v_o const
+        psi_dot = (c.px * pdy - c.py * pdx) / dd**2 + s * alpha_dot   # (45)
+        sp_dot = (vrx * float(dv_los[0]) + vry * float(dv_los[1])) / sp   # d||v_rel||/dt, v_o const
         cpsi, spsi = math.cos(psi), math.sin(psi)
-        v_xy = sp * np.array([cpsi, spsi]) + obstacles[c, 3:5]    # (42)
-        dv_xy = sp_dot * np.array([cpsi, spsi]) + sp * psi_dot * np.array([-spsi, cpsi])  # (43)
+        v_xy = np.array([sp * cpsi + c.vox, sp * spsi + c.voy])                     # (42)
+        dv_xy = np.array([sp_dot * cpsi + sp * psi_dot * -spsi,
+                          sp_dot * spsi + sp * psi_dot * cpsi])                     # (43)
         self.last_v_xy = v_xy
-        return AvoidanceResult(True, c, int(ids[c]), s, a, bool(d[c] < R[c]), v_xy, dv_xy)
+        return AvoidanceResult(True, chosen, int(ids[chosen]), s, a, c.d < c.R, v_xy, dv_xy)

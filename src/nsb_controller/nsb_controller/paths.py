@@ -76,6 +76,13 @@ class Path:
     def d3(self, xi):  # pragma: no cover - interface
         raise NotImplementedError
 
+    def jet(self, xi: float):
+        """(p, dp/dxi, d2p/dxi2, d3p/dxi3) at one scalar xi as float triples. Used once
+        per supervisor step; the built-in paths write it with `math` (numpy calls on
+        3 elements cost more than the arithmetic)."""
+        return tuple(tuple(float(c) for c in f(xi))
+                     for f in (self.position, self.d1, self.d2, self.d3))
+
 
 @dataclass(frozen=True)
 class SpiralPath(Path):
@@ -87,7 +94,7 @@ class SpiralPath(Path):
     length: float = 100.0
 
     def __post_init__(self):
-        object.__setattr__(self, "p0", tuple(_vec3(self.p0, "path.p0")))
+        object.__setattr__(self, "p0", tuple(_vec3(self.p0, "path.p0").tolist()))
         object.__setattr__(self, "a", _finite(self.a, "path.a"))
         object.__setattr__(self, "b", _finite(self.b, "path.b"))
         object.__setattr__(self, "length", _positive(self.length, "path.length"))
@@ -99,26 +106,39 @@ class SpiralPath(Path):
     def _k(self):
         return math.pi / self.length
 
-    def position(self, xi):
+    def _terms(self, order, xi, c, s):
+        """Components of d^order p_p / dxi^order; c, s = cos, sin(pi xi / L) (floats or arrays)."""
+        a, b, k = self.a, self.b, self._k()
+        if order == 0:
+            x0, y0, z0 = self.p0
+            return x0 + xi, y0 - a * c, z0 + b * s
+        if order == 1:
+            return 1.0, a * k * s, b * k * c
+        if order == 2:
+            return 0.0, a * k**2 * c, -b * k**2 * s
+        return 0.0, -a * k**3 * s, -b * k**3 * c
+
+    def _eval(self, xi, order):
         xi = np.asarray(xi, dtype=float)
-        k = self._k()
-        p0 = np.asarray(self.p0)
-        return p0 + _stack(xi, -self.a * np.cos(k * xi), self.b * np.sin(k * xi), xi)
+        kx = self._k() * xi
+        return _stack(*self._terms(order, xi, np.cos(kx), np.sin(kx)), xi)
+
+    def position(self, xi):
+        return self._eval(xi, 0)
 
     def d1(self, xi):
-        xi = np.asarray(xi, dtype=float)
-        k = self._k()
-        return _stack(1.0, self.a * k * np.sin(k * xi), self.b * k * np.cos(k * xi), xi)
+        return self._eval(xi, 1)
 
     def d2(self, xi):
-        xi = np.asarray(xi, dtype=float)
-        k = self._k()
-        return _stack(0.0, self.a * k**2 * np.cos(k * xi), -self.b * k**2 * np.sin(k * xi), xi)
+        return self._eval(xi, 2)
 
     def d3(self, xi):
-        xi = np.asarray(xi, dtype=float)
-        k = self._k()
-        return _stack(0.0, -self.a * k**3 * np.sin(k * xi), -self.b * k**3 * np.cos(k * xi), xi)
+        return self._eval(xi, 3)
+
+    def jet(self, xi: float):
+        kx = self._k() * xi
+        c, s = math.cos(kx), math.sin(kx)
+        return tuple(self._terms(order, xi, c, s) for order in range(4))
 
 
 @dataclass(frozen=True)
@@ -129,7 +149,7 @@ class StraightLinePath(Path):
     direction: tuple = (1.0, 0.0, 0.0)
 
     def __post_init__(self):
-        object.__setattr__(self, "start", tuple(_vec3(self.start, "path.start")))
+        object.__setattr__(self, "start", tuple(_vec3(self.start, "path.start").tolist()))
         d = _vec3(self.direction, "path.direction")
         norm = float(np.linalg.norm(d))
         if norm <= _EPS:
@@ -138,7 +158,7 @@ class StraightLinePath(Path):
             raise ValueError(
                 "path.direction must have a nonzero horizontal component "
                 f"(path-frame heading undefined; got {self.direction!r})")
-        object.__setattr__(self, "direction", tuple(d / norm))
+        object.__setattr__(self, "direction", tuple((d / norm).tolist()))
 
     @property
     def xi_search_interval(self):
@@ -157,6 +177,11 @@ class StraightLinePath(Path):
         return np.zeros(xi.shape + (3,))
 
     d3 = d2
+
+    def jet(self, xi: float):
+        s, d = self.start, self.direction
+        zero = (0.0, 0.0, 0.0)
+        return (s[0] + xi * d[0], s[1] + xi * d[1], s[2] + xi * d[2]), d, zero, zero
 
 
 @dataclass(frozen=True)
@@ -183,7 +208,7 @@ class EllipsePath(Path):
         c = _vec3(c, "path.center")
         if self.depth is not None:
             c[2] = _finite(self.depth, "path.depth")
-        object.__setattr__(self, "center", tuple(c))
+        object.__setattr__(self, "center", tuple(c.tolist()))
         try:
             ax = np.asarray(self.semi_axes, dtype=float)
         except (TypeError, ValueError):
@@ -201,16 +226,27 @@ class EllipsePath(Path):
     def xi_search_interval(self):
         return (0.0, 2.0 * math.pi)
 
-    def _local(self, xi, order):
-        xi = np.asarray(xi, dtype=float)
+    def _terms(self, order, c, sn):
+        """Components of d^order/dxi^order of R_z(yaw) [a cos(s xi), b sin(s xi), 0];
+        c, sn = cos, sin(s xi) (floats or arrays)."""
         a, b = self.semi_axes
         s = float(self.direction)
-        c, sn = np.cos(s * xi), np.sin(s * xi)
-        # d^k/dxi^k of [a cos(s xi), b sin(s xi)]
         ex, ey = [(a * c, b * sn), (-a * s * sn, b * s * c), (-a * c, -b * sn),
                   (a * s * sn, -b * s * c)][order]
         cy, sy = math.cos(self.yaw), math.sin(self.yaw)
-        return _stack(cy * ex - sy * ey, sy * ex + cy * ey, 0.0, xi)
+        return cy * ex - sy * ey, sy * ex + cy * ey, 0.0
+
+    def _local(self, xi, order):
+        xi = np.asarray(xi, dtype=float)
+        s = float(self.direction)
+        return _stack(*self._terms(order, np.cos(s * xi), np.sin(s * xi)), xi)
+
+    def jet(self, xi: float):
+        sx = float(self.direction) * xi
+        c, sn = math.cos(sx), math.sin(sx)
+        (x, y, z), cen = self._terms(0, c, sn), self.center
+        return ((cen[0] + x, cen[1] + y, cen[2] + z),
+                *(self._terms(order, c, sn) for order in (1, 2, 3)))
 
     def position(self, xi):
         return np.asarray(self.center) + self._local(xi, 0)
@@ -240,7 +276,7 @@ class HelixPath(Path):
     direction: int = 1
 
     def __post_init__(self):
-        object.__setattr__(self, "center", tuple(_vec3(self.center, "path.center")))
+        object.__setattr__(self, "center", tuple(_vec3(self.center, "path.center").tolist()))
         object.__setattr__(self, "radius", _positive(self.radius, "path.radius"))
         object.__setattr__(self, "climb_per_rad", _finite(self.climb_per_rad, "path.climb_per_rad"))
         object.__setattr__(self, "phase", _finite(self.phase, "path.phase"))
@@ -251,15 +287,26 @@ class HelixPath(Path):
     def xi_search_interval(self):
         return (0.0, 2.0 * math.pi)
 
-    def _deriv(self, xi, order):
-        xi = np.asarray(xi, dtype=float)
-        r, s, ph = self.radius, float(self.direction), self.phase
-        ang = s * xi + ph
-        c, sn = np.cos(ang), np.sin(ang)
+    def _terms(self, order, xi, c, sn):
+        """Components of d^order/dxi^order of [r cos(ang), r sin(ang), -climb xi],
+        ang = s xi + phase; c, sn = cos, sin(ang) (floats or arrays)."""
+        r, s = self.radius, float(self.direction)
         sk = s**order
         hx, hy = [(c, sn), (-sn, c), (-c, -sn), (sn, -c)][order]
         z = [-self.climb_per_rad * xi, -self.climb_per_rad, 0.0, 0.0][order]
-        return _stack(r * sk * hx, r * sk * hy, z, xi)
+        return r * sk * hx, r * sk * hy, z
+
+    def _deriv(self, xi, order):
+        xi = np.asarray(xi, dtype=float)
+        ang = float(self.direction) * xi + self.phase
+        return _stack(*self._terms(order, xi, np.cos(ang), np.sin(ang)), xi)
+
+    def jet(self, xi: float):
+        ang = float(self.direction) * xi + self.phase
+        c, sn = math.cos(ang), math.sin(ang)
+        (x, y, z), cen = self._terms(0, xi, c, sn), self.center
+        return ((cen[0] + x, cen[1] + y, cen[2] + z),
+                *(self._terms(order, xi, c, sn) for order in (1, 2, 3)))
 
     def position(self, xi):
         return np.asarray(self.center) + self._deriv(xi, 0)
@@ -340,23 +387,44 @@ class PathFrame:
     speed: np.ndarray      # ||dp/dxi||
 
 
-def path_frame(path: Path, xi) -> PathFrame:
-    """Evaluate R_p, omega_p and omega_p' at xi (scalar or array)."""
-    xi = np.asarray(xi, dtype=float)
-    p, d1, d2, d3 = path.position(xi), path.d1(xi), path.d2(xi), path.d3(xi)
-    x1, y1, z1 = d1[..., 0], d1[..., 1], d1[..., 2]
-    x2, y2, z2 = d2[..., 0], d2[..., 1], d2[..., 2]
-    x3, y3, z3 = d3[..., 0], d3[..., 1], d3[..., 2]
-    h2 = np.maximum(x1 * x1 + y1 * y1, _EPS)       # horizontal speed^2
-    h = np.sqrt(h2)
-    s2 = np.maximum(h2 + z1 * z1, _EPS)
-    s = np.sqrt(s2)
+class _ScalarOps:
+    """Elementary functions for _frame_terms on floats."""
+    sqrt = staticmethod(math.sqrt)
+    maximum = staticmethod(max)
+    arctan2 = staticmethod(math.atan2)
+
+    @staticmethod
+    def arcsin_clipped(x):
+        return math.asin(min(max(x, -1.0), 1.0))
+
+
+class _ArrayOps:
+    """Elementary functions for _frame_terms on arrays over xi."""
+    sqrt = staticmethod(np.sqrt)
+    maximum = staticmethod(np.maximum)
+    arctan2 = staticmethod(np.arctan2)
+
+    @staticmethod
+    def arcsin_clipped(x):
+        return np.arcsin(np.clip(x, -1.0, 1.0))
+
+
+def _frame_terms(d1, d2, d3, ops):
+    """R_p, omega_p, omega_p', psi_p, theta_p, ||p'|| from the components of p', p'', p'''
+    (each a triple of floats, or of arrays over xi with `ops` = _ArrayOps).
+    Returns R as rows of entries, omega and domega as component triples."""
+    x1, y1, z1 = d1
+    x2, y2, z2 = d2
+    x3, y3, z3 = d3
+    h2 = ops.maximum(x1 * x1 + y1 * y1, _EPS)      # horizontal speed^2
+    h = ops.sqrt(h2)
+    s2 = ops.maximum(h2 + z1 * z1, _EPS)
+    s = ops.sqrt(s2)
     cpsi, spsi = x1 / h, y1 / h
     cth, sth = h / s, -z1 / s                       # theta = -asin(z'/s)
-    R = np.empty(xi.shape + (3, 3))
-    R[..., 0, 0], R[..., 0, 1], R[..., 0, 2] = cpsi * cth, -spsi, cpsi * sth
-    R[..., 1, 0], R[..., 1, 1], R[..., 1, 2] = spsi * cth, cpsi, spsi * sth
-    R[..., 2, 0], R[..., 2, 1], R[..., 2, 2] = -sth, 0.0, cth
+    R = ((cpsi * cth, -spsi, cpsi * sth),
+         (spsi * cth, cpsi, spsi * sth),
+         (-sth, 0.0, cth))
     # psi' and its derivative
     num_psi = x1 * y2 - y1 * x2
     r = x1 * x2 + y1 * y2                           # h h'
@@ -372,15 +440,34 @@ def path_frame(path: Path, xi) -> PathFrame:
     dden_th = 2.0 * q * h + s2 * r / h
     ddtheta = -(dnum_th * den_th - num_th * dden_th) / (den_th * den_th)
     # omega = R_y^T e3 psi' + e2 theta' = [-sin(th) psi', theta', cos(th) psi']
-    omega = np.stack([-sth * dpsi, dtheta, cth * dpsi], axis=-1)
+    omega = (-sth * dpsi, dtheta, cth * dpsi)
     # d/dxi: d(sin th) = cos th th', d(cos th) = -sin th th'
-    domega = np.stack([-cth * dtheta * dpsi - sth * ddpsi,
-                       ddtheta,
-                       -sth * dtheta * dpsi + cth * ddpsi], axis=-1)
-    psi = np.arctan2(y1, x1)
-    theta = -np.arcsin(np.clip(z1 / s, -1.0, 1.0))
-    return PathFrame(p=p, d1=d1, d2=d2, d3=d3, R=R, omega=omega, domega=domega,
-                     psi=psi, theta=theta, speed=s)
+    domega = (-cth * dtheta * dpsi - sth * ddpsi,
+              ddtheta,
+              -sth * dtheta * dpsi + cth * ddpsi)
+    psi = ops.arctan2(y1, x1)
+    theta = -ops.arcsin_clipped(z1 / s)
+    return R, omega, domega, psi, theta, s
+
+
+def path_frame(path: Path, xi) -> PathFrame:
+    """Evaluate R_p, omega_p and omega_p' at xi (scalar or array)."""
+    if isinstance(xi, float) or np.ndim(xi) == 0:   # one frame per supervisor step
+        p, d1, d2, d3 = path.jet(float(xi))
+        R, omega, domega, psi, theta, s = _frame_terms(d1, d2, d3, _ScalarOps)
+        return PathFrame(p=np.array(p), d1=np.array(d1), d2=np.array(d2), d3=np.array(d3),
+                         R=np.array(R), omega=np.array(omega), domega=np.array(domega),
+                         psi=np.float64(psi), theta=np.float64(theta), speed=np.float64(s))
+    xi = np.asarray(xi, dtype=float)
+    p, d1, d2, d3 = path.position(xi), path.d1(xi), path.d2(xi), path.d3(xi)
+    R_rows, omega, domega, psi, theta, s = _frame_terms(
+        np.moveaxis(d1, -1, 0), np.moveaxis(d2, -1, 0), np.moveaxis(d3, -1, 0), _ArrayOps)
+    R = np.empty(xi.shape + (3, 3))
+    for i, row in enumerate(R_rows):
+        for j, entry in enumerate(row):
+            R[..., i, j] = entry
+    return PathFrame(p=p, d1=d1, d2=d2, d3=d3, R=R, omega=np.stack(omega, axis=-1),
+                     domega=np.stack(domega, axis=-1), psi=psi, theta=theta, speed=s)
 
 
 def skew(w: np.ndarray) -> np.ndarray:

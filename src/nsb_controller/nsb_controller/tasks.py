@@ -6,12 +6,17 @@ gives). With a constant current, d/dt of the ground hand velocity is mu, so the
 ground velocity is used wherever the paper writes v + V_c or sigma_dot.
 
 Array conventions: per-vehicle quantities are (m, 3) arrays in world_ned;
-stacked paper vectors are their row-major flattening.
+stacked paper vectors are their row-major flattening. Barycenter quantities
+(path following) are single 3-vectors: they are computed with plain floats
+(a numpy call on 3 elements costs more than its arithmetic), and the public
+functions return them as arrays.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from functools import lru_cache
+from typing import NamedTuple
 
 import numpy as np
 
@@ -25,10 +30,43 @@ _EPS = 1e-12
 def sat(x: np.ndarray) -> np.ndarray:
     """(29): sat(x) = x tanh||x|| / ||x|| over the whole stacked vector (-> x at 0)."""
     x = np.asarray(x, dtype=float)
-    nrm = float(np.sqrt(np.sum(x * x)))
+    nrm = math.sqrt(float(np.vdot(x, x)))
     if nrm < 1e-8:
         return x * (1.0 - nrm * nrm / 3.0)        # tanh(n)/n series
-    return x * (np.tanh(nrm) / nrm)
+    return x * (math.tanh(nrm) / nrm)
+
+
+def _norm1(A: np.ndarray) -> float:
+    """Matrix 1-norm (max column sum), as np.linalg.norm(A, 1) without its overhead."""
+    return float(np.abs(A).sum(axis=0).max())
+
+
+def _well_conditioned_inverse(G: np.ndarray, rtol: float):
+    """G^-1 if it exists with cond_1(G) = ||G||_1 ||G^-1||_1 < 1/rtol, else None.
+    1x1 and 2x2 (one or two COLAV pairs, the usual sizes) in closed form."""
+    k = G.shape[0]
+    if k > 2:
+        try:
+            Ginv = np.linalg.inv(G)
+        except np.linalg.LinAlgError:
+            return None
+        ok = np.isfinite(Ginv).all() and _norm1(G) * _norm1(Ginv) < 1.0 / rtol
+        return Ginv if ok else None
+    if k == 1:
+        g = float(G[0, 0])
+        if g == 0.0:
+            return None
+        inv = [[1.0 / g]]
+        cond = abs(g) * abs(1.0 / g)
+    else:
+        (a, b), (c, d) = G.tolist()
+        det = a * d - b * c
+        if det == 0.0:
+            return None
+        inv = [[d / det, -b / det], [-c / det, a / det]]
+        cond = max(abs(a) + abs(c), abs(b) + abs(d)) * max(abs(d) + abs(c), abs(b) + abs(a)) \
+            / abs(det)
+    return np.array(inv) if math.isfinite(cond) and cond < 1.0 / rtol else None
 
 
 def pinv_rows(J: np.ndarray, rtol: float = 1e-9) -> np.ndarray:
@@ -45,13 +83,8 @@ def pinv_rows(J: np.ndarray, rtol: float = 1e-9) -> np.ndarray:
         return np.zeros((cols, rows))
     wide = rows <= cols
     G = J @ J.T if wide else J.T @ J
-    try:
-        Ginv = np.linalg.inv(G)
-        ok = np.all(np.isfinite(Ginv)) and \
-            np.linalg.norm(G, 1) * np.linalg.norm(Ginv, 1) < 1.0 / rtol
-    except np.linalg.LinAlgError:
-        ok = False
-    if not ok:
+    Ginv = _well_conditioned_inverse(G, rtol)
+    if Ginv is None:
         lam, V = np.linalg.eigh(G)
         keep = lam > rtol * max(float(lam[-1]), _EPS)
         Ginv = (V[:, keep] / lam[keep]) @ V[:, keep].T
@@ -65,6 +98,54 @@ def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
     b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
     return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)
+
+
+# 3-vectors as float triples (barycenter / path quantities)
+
+def _floats(x):
+    """A 3-vector as a float sequence (arrays converted; lists and tuples as they are)."""
+    return x if isinstance(x, (list, tuple)) else np.asarray(x, dtype=float).tolist()
+
+
+def _dot3(a, b) -> float:
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+
+
+def _cross3(a, b) -> tuple:
+    return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
+
+
+def _rot(R, x) -> tuple:
+    """R x, R given as rows."""
+    return (_dot3(R[0], x), _dot3(R[1], x), _dot3(R[2], x))
+
+
+def _rot_t(R, x) -> tuple:
+    """R^T x, R given as rows."""
+    (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = R
+    x0, x1, x2 = x
+    return (r00 * x0 + r10 * x1 + r20 * x2,
+            r01 * x0 + r11 * x1 + r21 * x2,
+            r02 * x0 + r12 * x1 + r22 * x2)
+
+
+# 3x3 matrices for np.array as 9 entries row by row (a flat list converts faster)
+
+def _skew_entries(w) -> list:
+    """S(w), S(w) x = w x x."""
+    return [0.0, -w[2], w[1], w[2], 0.0, -w[0], -w[1], w[0], 0.0]
+
+
+def _skew_sq_plus_skew_entries(w, u) -> list:
+    """S(w)^2 + S(u) = w w^T - (w.w) I + S(u)."""
+    ww = _dot3(w, w)
+    (a, b, c), (x, y, z) = w, u
+    return [a * a - ww, a * b - z, a * c + y,
+            b * a + z, b * b - ww, b * c - x,
+            c * a - y, c * b + x, c * c - ww]
+
+
+_I3_ENTRIES = [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0]
 
 
 # --- 1) inter-vehicle collision avoidance (20)-(23) -------------------------------
@@ -89,7 +170,21 @@ class ColavPairs:
         return int(self.i.size)
 
     def as_array(self) -> np.ndarray:
-        return np.stack([self.i, self.j], axis=-1).astype(int)
+        if not self.count:
+            return np.zeros((0, 2), dtype=int)
+        out = np.empty((self.count, 2), dtype=int)
+        out[:, 0], out[:, 1] = self.i, self.j
+        return out
+
+
+def _read_only(a: np.ndarray) -> np.ndarray:
+    a.setflags(write=False)
+    return a
+
+
+# shared result when no pair is within d_colav (read-only, so sharing is safe)
+_NO_PAIRS = ColavPairs(i=_read_only(np.zeros(0, int)), j=_read_only(np.zeros(0, int)),
+                       dist=_read_only(np.zeros(0)), u=_read_only(np.zeros((0, 3))))
 
 
 def find_colav_pairs(p_ned: np.ndarray, d_colav: float, movable: np.ndarray) -> ColavPairs:
@@ -98,12 +193,18 @@ def find_colav_pairs(p_ned: np.ndarray, d_colav: float, movable: np.ndarray) -> 
     ii, jj = _pair_indices(n)
     diff = p_ned[ii] - p_ned[jj]
     dist = np.sqrt(np.einsum("ij,ij->i", diff, diff))
-    sel = (dist < d_colav) & (movable[ii] | movable[jj])
+    sel = dist < d_colav
+    if not sel.any():
+        return _NO_PAIRS
+    sel &= movable[ii] | movable[jj]
     ii, jj, diff, dist = ii[sel], jj[sel], diff[sel], dist[sel]
-    u = np.empty_like(diff)
     ok = dist > 1e-9
-    u[ok] = diff[ok] / dist[ok, None]
-    u[~ok] = (1.0, 0.0, 0.0)            # coincident points: any fixed direction
+    if ok.all():
+        u = diff / dist[:, None]
+    else:
+        u = np.empty_like(diff)
+        u[ok] = diff[ok] / dist[ok, None]
+        u[~ok] = (1.0, 0.0, 0.0)            # coincident points: any fixed direction
     return ColavPairs(i=ii, j=jj, dist=dist, u=u)
 
 
@@ -117,9 +218,13 @@ def colav_jacobian(pairs: ColavPairs, col_of: np.ndarray, m: int) -> np.ndarray:
     J = np.zeros((l, m, 3))
     rows = np.arange(l)
     ci, cj = col_of[pairs.i], col_of[pairs.j]
-    a, b = ci >= 0, cj >= 0
-    J[rows[a], ci[a]] = pairs.u[a]
-    J[rows[b], cj[b]] = -pairs.u[b]
+    if min(ci.min(initial=0), cj.min(initial=0)) >= 0:     # all movable (usual case)
+        J[rows, ci] = pairs.u
+        J[rows, cj] = -pairs.u
+    else:
+        a, b = ci >= 0, cj >= 0
+        J[rows[a], ci[a]] = pairs.u[a]
+        J[rows[b], cj[b]] = -pairs.u[b]
     return J.reshape(l, 3 * m)
 
 
@@ -177,23 +282,27 @@ def j2_apply(x: np.ndarray) -> np.ndarray:
 def j2_pinv_apply(y: np.ndarray) -> np.ndarray:
     """J2^+ y in closed form: J2 J2^T = I - 11^T/m has inverse I + 11^T, so
     J2^+ y = J2^T (I + 11^T) y = [y_1, ..., y_{m-1}, -sum_k y_k]."""
-    return np.vstack([y, -y.sum(axis=0, keepdims=True)])
+    out = np.empty((y.shape[0] + 1,) + y.shape[1:])
+    out[:-1] = y
+    out[-1] = -y.sum(axis=0)
+    return out
 
 
 def formation_desired(frame: PathFrame, offsets_path: np.ndarray, xi_dot: float,
                       xi_ddot: float):
     """(25) sigma_d = R_p p_f and its time derivatives, all slots (m,3).
 
-    With w = omega_p xi_dot (path frame) and wdot = omega_p' xi_dot^2 + omega_p xi_ddot:
-    sigma_d_dot = R_p (w x p_f),  sigma_d_ddot = R_p (w x (w x p_f) + wdot x p_f).
+    With w = omega_p xi_dot (path frame) and wdot = omega_p' xi_dot^2 + omega_p xi_ddot,
+    dR_p/dt = R_p S(w) and d2R_p/dt2 = R_p (S(w)^2 + S(wdot)) (paths module), so
+    sigma_d_dot = R_p (w x p_f),  sigma_d_ddot = R_p (w x (w x p_f) + wdot x p_f):
+    the three matrices R_p [I, S(w), S(w)^2 + S(wdot)] applied to all slots at once.
     """
-    R = frame.R
-    w = frame.omega * xi_dot
-    wdot = frame.domega * xi_dot**2 + frame.omega * xi_ddot
-    wxp = cross(w, offsets_path)
-    sd = offsets_path @ R.T
-    sd_dot = wxp @ R.T
-    sd_ddot = (cross(w, wxp) + cross(wdot, offsets_path)) @ R.T
+    om, dom = frame.omega.tolist(), frame.domega.tolist()
+    w = [c * xi_dot for c in om]
+    wdot = [a * xi_dot**2 + b * xi_ddot for a, b in zip(dom, om)]
+    K = np.array(_I3_ENTRIES + _skew_entries(w) + _skew_sq_plus_skew_entries(w, wdot))
+    R_k = frame.R @ K.reshape(3, 3, 3)              # R_p, dR_p/dt, d2R_p/dt2
+    sd, sd_dot, sd_ddot = offsets_path @ R_k.transpose(0, 2, 1)
     return sd, sd_dot, sd_ddot
 
 
@@ -209,67 +318,115 @@ class FormationTerms:
 
 def formation_acceleration(p: np.ndarray, v_ground: np.ndarray, offsets_path: np.ndarray,
                            frame: PathFrame, xi_dot: float, xi_ddot: float,
-                           v2_max: float, lambda_p2: float, lambda_d2: float) -> FormationTerms:
-    """(28): v2 = J2^+ (sigma_d2_ddot - v2max sat(Lp2 e) - Ld2 e_dot), e = sigma2 - sigma_d2."""
+                           v2_max: float, lambda_p2: float, lambda_d2: float,
+                           p_b: np.ndarray | None = None,
+                           pdot_b: np.ndarray | None = None) -> FormationTerms:
+    """(28): v2 = J2^+ (sigma_d2_ddot - v2max sat(Lp2 e) - Ld2 e_dot), e = sigma2 - sigma_d2.
+
+    p_b, pdot_b: the barycenter and its rate if already known (default: mean of p, v)."""
     sd, sd_dot, sd_ddot = formation_desired(frame, offsets_path, xi_dot, xi_ddot)
-    e = p - p.mean(axis=0) - sd               # all slots; task rows are e[:-1]
-    e_dot = v_ground - v_ground.mean(axis=0) - sd_dot
-    y = sd_ddot[:-1] - v2_max * sat(lambda_p2 * e[:-1]) - lambda_d2 * e_dot[:-1]
+    if p_b is None:
+        p_b = p.mean(axis=0)
+    if pdot_b is None:
+        pdot_b = v_ground.mean(axis=0)
+    e = p - p_b - sd                          # all slots; task rows are e[:-1]
+    e_dot = v_ground - pdot_b - sd_dot
+    e_task = e[:-1]
+    y = sd_ddot[:-1] - v2_max * sat(lambda_p2 * e_task) - lambda_d2 * e_dot[:-1]
     v2 = j2_pinv_apply(y)
+    sq_task = float(np.vdot(e_task, e_task))
+    sq_last = float(e[-1] @ e[-1])
     return FormationTerms(v2=v2, err_slots=e, err_rate_slots=e_dot, sigma_d=sd,
-                          error_norm=float(np.sqrt(np.sum(e * e))),
-                          error_norm_task=float(np.sqrt(np.sum(e[:-1] * e[:-1]))))
+                          error_norm=math.sqrt(sq_task + sq_last),
+                          error_norm_task=math.sqrt(sq_task))
 
 
 # --- 3) path following (30)-(39) ----------------------------------------------------
+# Barycenter quantities: float triples inside, arrays at the public interface.
+
+def _path_error_position(R, p_p, p_b):
+    """(18)/(53) e = R_p^T (p_b - p_p)."""
+    return _rot_t(R, [b - a for b, a in zip(p_b, p_p)])
+
+
+def _path_error_rate(R, d1, omega, e, pdot_b, xi_dot):
+    """(54b) e_dot = R_p^T (pdot_b - p_p' xi_dot) - (omega_p xi_dot) x e (ground pdot_b)."""
+    rate = _rot_t(R, [b - c * xi_dot for b, c in zip(pdot_b, d1)])
+    w = [c * xi_dot for c in omega]
+    return tuple(a - b for a, b in zip(rate, _cross3(w, e)))
+
 
 def path_error(frame: PathFrame, p_b: np.ndarray, pdot_b: np.ndarray, xi_dot: float):
     """(18)/(53) p_b^p = R_p^T (p_b - p_p) and (54b) its rate
     R_p^T (pdot_b - p_p' xi_dot) - (omega_p xi_dot) x p_b^p (ground pdot_b)."""
-    e = frame.R.T @ (p_b - frame.p)
-    e_dot = frame.R.T @ (pdot_b - frame.d1 * xi_dot) - cross(frame.omega * xi_dot, e)
-    return e, e_dot
+    R = frame.R.tolist()
+    e = _path_error_position(R, frame.p.tolist(), _floats(p_b))
+    e_dot = _path_error_rate(R, frame.d1.tolist(), frame.omega.tolist(), e, _floats(pdot_b),
+                             float(xi_dot))
+    return np.array(e), np.array(e_dot)
 
 
 def path_error_position(frame: PathFrame, p_b: np.ndarray) -> np.ndarray:
-    return frame.R.T @ (p_b - frame.p)
+    return np.array(_path_error_position(frame.R.tolist(), frame.p.tolist(), _floats(p_b)))
 
 
-def _lookahead(e: np.ndarray, delta_0: float):
+def _lookahead(e, delta_0: float):
     """(34) Delta and (35) D = sqrt(Delta^2 + y^2 + z^2)."""
     x, y, z = e
-    Delta = np.sqrt(delta_0**2 + x * x + y * y + z * z)
-    D = np.sqrt(Delta**2 + y * y + z * z)
+    Delta = math.sqrt(delta_0 * delta_0 + x * x + y * y + z * z)
+    D = math.sqrt(Delta * Delta + y * y + z * z)
     return Delta, D
 
 
-def _xi_shape(e: np.ndarray, delta_0: float, k_xi: float):
-    """f(e) = Delta/D + k_xi x / sqrt(1 + x^2) of (39) and its gradient."""
+def _xi_shape(e, delta_0: float, k_xi: float):
+    """f(e) = Delta/D + k_xi x / sqrt(1 + x^2) of (39) and its gradient (a list)."""
     x, y, z = e
     Delta, D = _lookahead(e, delta_0)
-    f = Delta / D + k_xi * x / np.sqrt(1.0 + x * x)
-    dDelta = e / Delta
-    dD = np.array([x, 2.0 * y, 2.0 * z]) / D
-    grad = (dDelta * D - Delta * dD) / D**2
-    grad[0] += k_xi / (1.0 + x * x) ** 1.5
+    f = Delta / D + k_xi * x / math.sqrt(1.0 + x * x)
+    dDelta = (x / Delta, y / Delta, z / Delta)          # d Delta / de
+    dD = (x / D, 2.0 * y / D, 2.0 * z / D)               # d D / de
+    grad = [(a * D - Delta * b) / (D * D) for a, b in zip(dDelta, dD)]
+    q = 1.0 + x * x
+    grad[0] += k_xi / (q * math.sqrt(q))                  # d/dx x / sqrt(1 + x^2)
     return f, grad
+
+
+def _xi_ddot(grad, e_dot, xi_dot: float, u_los: float, s: float, q: float) -> float:
+    """d/dt (39) = U/s grad f . e_dot - xi_dot^2 q/s^2, s = ||p'||, q = p'.p''."""
+    return u_los / s * _dot3(grad, e_dot) - xi_dot * xi_dot * q / (s * s)
 
 
 def xi_dot_law(frame: PathFrame, e: np.ndarray, u_los: float, delta_0: float,
                k_xi: float) -> float:
     """(39): xi_dot = U_LOS / ||p_p'|| (Delta/D + k_xi x / sqrt(1 + x^2))."""
-    f, _ = _xi_shape(e, delta_0, k_xi)
-    return float(u_los * f / frame.speed)
+    f, _ = _xi_shape(_floats(e), delta_0, k_xi)
+    return float(u_los * f / float(frame.speed))
 
 
 def xi_ddot_law(frame: PathFrame, e: np.ndarray, e_dot: np.ndarray, xi_dot: float,
                 u_los: float, delta_0: float, k_xi: float) -> float:
     """Exact time derivative of (39) given the measured barycenter velocity:
     xi_ddot = U/s grad f . e_dot - xi_dot^2 (p'.p'')/s^2, s = ||p'||."""
-    _, grad = _xi_shape(e, delta_0, k_xi)
-    s = float(frame.speed)
-    q = float(frame.d1 @ frame.d2)
-    return float(u_los / s * (grad @ e_dot) - xi_dot**2 * q / s**2)
+    _, grad = _xi_shape(_floats(e), delta_0, k_xi)
+    q = _dot3(frame.d1.tolist(), frame.d2.tolist())
+    return float(_xi_ddot(grad, _floats(e_dot), float(xi_dot), u_los, float(frame.speed), q))
+
+
+def _los_velocity(R, omega, e, e_dot, xi_dot: float, u_los: float, delta_0: float):
+    """(32) v_LOS = R_p g, g = U [Delta, -y, -z] / D, and
+    dv_LOS/dt = R_p ((omega_p xi_dot) x g + g_dot)."""
+    x, y, z = e
+    xd, yd, zd = e_dot
+    Delta, D = _lookahead(e, delta_0)
+    Delta_dot = (x * xd + y * yd + z * zd) / Delta
+    D_dot = (x * xd + 2.0 * y * yd + 2.0 * z * zd) / D
+    c, c_dot = (Delta, -y, -z), (Delta_dot, -yd, -zd)
+    g = [u_los * a / D for a in c]
+    g_dot = [u_los * (b / D - a * D_dot / (D * D)) for a, b in zip(c, c_dot)]
+    w = [a * xi_dot for a in omega]
+    v = _rot(R, g)
+    dv = _rot(R, [a + b for a, b in zip(_cross3(w, g), g_dot)])
+    return v, dv
 
 
 def los_velocity(frame: PathFrame, e: np.ndarray, e_dot: np.ndarray, xi_dot: float,
@@ -277,17 +434,38 @@ def los_velocity(frame: PathFrame, e: np.ndarray, e_dot: np.ndarray, xi_dot: flo
     """(32) v_LOS = R_p g, g = U [Delta, -y, -z] / D, and its exact time derivative
     dv_LOS/dt = R_p ((omega_p xi_dot) x g + g_dot). Needs pdot_b (through e_dot)
     and xi_dot, not xi_ddot."""
-    x, y, z = e
-    xd, yd, zd = e_dot
-    Delta, D = _lookahead(e, delta_0)
-    Delta_dot = (x * xd + y * yd + z * zd) / Delta
-    D_dot = (x * xd + 2.0 * y * yd + 2.0 * z * zd) / D
-    g = u_los * np.array([Delta, -y, -z]) / D
-    g_dot = u_los * (np.array([Delta_dot, -yd, -zd]) / D
-                     - np.array([Delta, -y, -z]) * D_dot / D**2)
-    v = frame.R @ g
-    dv = frame.R @ (cross(frame.omega * xi_dot, g) + g_dot)
-    return v, dv
+    v, dv = _los_velocity(frame.R.tolist(), frame.omega.tolist(), _floats(e), _floats(e_dot),
+                          float(xi_dot), u_los, delta_0)
+    return np.array(v), np.array(dv)
+
+
+class PathFollowing(NamedTuple):
+    """Path-following quantities of one update (float triples / floats)."""
+
+    e: tuple          # p_b^p (18)
+    e_dot: tuple      # its rate (54b)
+    xi_dot: float     # (39)
+    xi_ddot: float    # d/dt (39)
+    v_los: tuple      # (32)
+    dv_los: tuple     # d/dt (32)
+
+
+def path_following(frame: PathFrame, p_b, pdot_b, u_los: float, delta_0: float,
+                   k_xi: float) -> PathFollowing:
+    """(18), (39), (32) and their exact rates, each evaluated once: xi_dot needs e only,
+    e_dot needs xi_dot, and xi_ddot and dv_LOS need e_dot.
+
+    Same values as path_error_position -> xi_dot_law -> path_error -> xi_ddot_law ->
+    los_velocity, without their repeated work."""
+    R, omega, d1 = frame.R.tolist(), frame.omega.tolist(), frame.d1.tolist()
+    s = float(frame.speed)
+    e = _path_error_position(R, frame.p.tolist(), _floats(p_b))
+    f, grad = _xi_shape(e, delta_0, k_xi)
+    xi_dot = u_los * f / s                                                    # (39)
+    e_dot = _path_error_rate(R, d1, omega, e, _floats(pdot_b), xi_dot)
+    xi_ddot = _xi_ddot(grad, e_dot, xi_dot, u_los, s, _dot3(d1, frame.d2.tolist()))
+    v_los, dv_los = _los_velocity(R, omega, e, e_dot, xi_dot, u_los, delta_0)   # (32)
+    return PathFollowing(e, e_dot, xi_dot, xi_ddot, v_los, dv_los)
 
 
 def soft_limit(x: float, limit: float, knee: float = 0.8):
@@ -298,13 +476,14 @@ def soft_limit(x: float, limit: float, knee: float = 0.8):
     if ax <= a:
         return x, 1.0
     w = limit - a
-    t = np.tanh((ax - a) / w)
-    return float(np.sign(x) * (a + w * t)), float(1.0 - t * t)
+    t = math.tanh((ax - a) / w)
+    return math.copysign(a + w * t, x), 1.0 - t * t
 
 
-def path_acceleration(v_los: np.ndarray, dv_los: np.ndarray, pdot_b: np.ndarray,
-                      p_v: np.ndarray, p_b: np.ndarray, lambda_p3: float,
+def path_acceleration(v_los, dv_los, pdot_b, p_v, p_b, lambda_p3: float,
                       lambda_i3: float) -> np.ndarray:
     """(31) sigma3_ddot* = dv_LOS + Lp3 (v_LOS - pdot_b) + Li3 (p_v - p_b) (ground pdot_b);
-    (38) v3 = 1 (x) sigma3_ddot*."""
-    return dv_los + lambda_p3 * (v_los - pdot_b) + lambda_i3 * (p_v - p_b)
+    (38) v3 = 1 (x) sigma3_ddot*. Arguments: 3-vectors (arrays or float sequences)."""
+    return np.array([dv + lambda_p3 * (v - pd) + lambda_i3 * (pv - pb) for v, dv, pd, pv, pb
+                     in zip(_floats(v_los), _floats(dv_los), _floats(pdot_b), _floats(p_v),
+                            _floats(p_b))])
