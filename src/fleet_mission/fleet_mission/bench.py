@@ -10,6 +10,8 @@ figures with PASS/MISS; nothing is asserted. Phases (default order):
   core       core_rtf: the paper mission closed in one process with the same core code
   roundtrip  bare_roundtrip_ms: ping/echo between two plain rclpy processes (SingleThreadedExecutor)
   roundtrip_events  the same with rclpy's EventsExecutor (what the nodes spin on), for comparison
+  roundtrip_paced   the EventsExecutor ping/echo at the state rate (10 Hz): the floor under
+             realtime_latency (both processes idle between pings, as in real-time mode)
   lockstep   lockstep_rtf: the paper mission through ``fleet_mission run`` (recorded; metrics.json)
   probe      the same mission without the recorder, watched by a passive probe: RTF and the
              per-hop latencies of one lockstep step (simulator -> supervisor -> controller -> simulator)
@@ -43,12 +45,12 @@ from .bench_tools import scenarios as bscn
 from .processes import ProcessGroup, find_executable, reserve_domain_id, ros_environment
 
 NS = (3, 10, 30, 50)
-PHASES = ('micro', 'core', 'roundtrip', 'roundtrip_events', 'lockstep', 'probe', 'fleet50', 'fleet50_recorded',
+PHASES = ('micro', 'core', 'roundtrip', 'roundtrip_events', 'roundtrip_paced', 'lockstep', 'probe', 'fleet50', 'fleet50_recorded',
           'realtime')
 
-FULL = dict(roundtrips=2000, roundtrip_warmup=200, paper_s=400.0, probe_s=400.0, core_s=400.0,
+FULL = dict(roundtrips=2000, roundtrip_warmup=200, paced_roundtrips=300, paper_s=400.0, probe_s=400.0, core_s=400.0,
             nsb_steps=300, sim_repeats=150, fleet_n=50, fleet_s=60.0, fleet_rec_s=30.0, realtime_s=60.0)
-QUICK = dict(roundtrips=500, roundtrip_warmup=100, paper_s=60.0, probe_s=60.0, core_s=100.0,
+QUICK = dict(roundtrips=500, roundtrip_warmup=100, paced_roundtrips=100, paper_s=60.0, probe_s=60.0, core_s=100.0,
              nsb_steps=100, sim_repeats=50, fleet_n=50, fleet_s=10.0, fleet_rec_s=0.0, realtime_s=20.0)
 
 # Goals (printed, never asserted).
@@ -195,20 +197,23 @@ def run_core(cfg, root: Path) -> dict:
     return core_loop.core_mission(scenario, cfg['core_s'])
 
 
-def run_roundtrip(cfg, work: Path, executor: str = 'single') -> dict:
-    out_file = work / 'roundtrip' / f'rtt_{executor}.json'
+def run_roundtrip(cfg, work: Path, executor: str = 'single', period_s: float = 0.0) -> dict:
+    label = executor + (f'_every_{period_s:g}s' if period_s else '')
+    count = cfg['paced_roundtrips'] if period_s else cfg['roundtrips']
+    out_file = work / 'roundtrip' / f'rtt_{label}.json'
     if out_file.exists():
         out_file.unlink()
     with reserve_domain_id() as reservation:
         env = ros_environment(reservation.domain_id)
         with ProcessGroup(work / 'roundtrip', env) as group:
-            group.start(f'echo_{executor}', [sys.executable, '-m', 'fleet_mission.bench_tools.pingpong', 'echo',
-                                             '--executor', executor])
-            ping = group.start(f'ping_{executor}', [
+            group.start(f'echo_{label}', [sys.executable, '-m', 'fleet_mission.bench_tools.pingpong', 'echo',
+                                          '--executor', executor])
+            ping = group.start(f'ping_{label}', [
                 sys.executable, '-m', 'fleet_mission.bench_tools.pingpong', 'ping', '--executor', executor,
-                '--count', str(cfg['roundtrips']), '--warmup', str(cfg['roundtrip_warmup']), '--out', str(out_file)])
+                '--count', str(count), '--warmup', str(cfg['roundtrip_warmup']), '--period', str(period_s),
+                '--out', str(out_file)])
             try:
-                ping.popen.wait(60.0 + cfg['roundtrips'] * 0.05)
+                ping.popen.wait(60.0 + count * (0.05 + period_s))
             except subprocess.TimeoutExpired:
                 pass
         if not out_file.is_file():
@@ -447,6 +452,10 @@ def build_table(res: dict) -> List[str]:
     row('lockstep_rtf_50', res.get('lockstep_rtf_50'), 'x')
     row('realtime_latency_ms_p50', res.get('realtime_latency_ms_p50'), 'ms')
     row('realtime_latency_ms_p99', res.get('realtime_latency_ms_p99'), 'ms')
+    paced = res.get('details', {}).get('roundtrip_paced')
+    if paced:
+        row('  (bare round trip at 10 Hz: median)', paced['median_ms'], 'ms')
+        row('  (bare round trip at 10 Hz: p99)', paced['p99_ms'], 'ms')
     d = res.get('details', {})
     lines.append('')
     lines.append('where the time goes')
@@ -508,6 +517,10 @@ NOTES = {
     'bare_roundtrip_ms_events': 'details.roundtrip_events: the same ping/echo with rclpy.experimental.EventsExecutor '
                                 '(the executor fleet_common.spin gives the nodes); '
                                 'details.graph_overhead_ratio_vs_events_roundtrip uses it as the floor instead.',
+    'bare_roundtrip_paced': 'details.roundtrip_paced: the EventsExecutor ping/echo with one ping every 0.1 s '
+                            '(absolute deadlines), so both processes are idle between pings as the nodes are in '
+                            'real-time mode: each round trip pays two wake-ups of idle processes. It is the floor '
+                            'under realtime_latency (state -> command is one such round trip plus the work).',
     'lockstep_rtf': 'paper_spiral through `fleet_mission run` (recorder on): metrics.json real_time_factor = sim '
                     'span / wall span of the recorded state messages. lockstep_step_ms = 100 / lockstep_rtf '
                     '(wall ms per 0.1 s step). graph_overhead_ratio = lockstep_step_ms / (1.5 x bare_roundtrip_ms): '
@@ -615,6 +628,9 @@ def main(argv=None) -> int:
     rt_events = phase('roundtrip_events', lambda: run_roundtrip(cfg, work, 'events'))
     if rt_events:
         details['roundtrip_events'] = rt_events
+    rt_paced = phase('roundtrip_paced', lambda: run_roundtrip(cfg, work, 'events', period_s=0.1))
+    if rt_paced:
+        details['roundtrip_paced'] = rt_paced
     if rt:
         details['roundtrip'] = rt
         res['bare_roundtrip_ms'] = rt['median_ms']

@@ -8,6 +8,9 @@
 same sequence number arrives, and records publish -> reply-callback time (perf_counter).
 QoS is the suite's command QoS (reliable, keep-last 10), i.e. what the lockstep hops use.
 ``--executor events`` uses rclpy's experimental EventsExecutor instead (what the nodes spin on).
+``--period S`` sends one ping every S seconds (absolute deadlines) instead of back to back: at
+the mission's 10 Hz both processes sleep between pings, as the nodes do in real-time mode, and
+every round trip pays the wake-up of two idle processes.
 Run both with the same ROS_DOMAIN_ID (the bench gives them one of their own).
 """
 from __future__ import annotations
@@ -28,6 +31,8 @@ def main(argv=None) -> int:
     parser.add_argument('--out', help='ping: JSON result file')
     parser.add_argument('--executor', choices=('single', 'events'), default='single',
                         help="rclpy SingleThreadedExecutor (default) or the experimental EventsExecutor")
+    parser.add_argument('--period', type=float, default=0.0,
+                        help='[s] between measured pings (0 = back to back)')
     args = parser.parse_args(argv)
 
     import rclpy
@@ -90,7 +95,11 @@ def main(argv=None) -> int:
                 warm += 1
         rtts, lost = [], 0
         cpu0, wall0 = time.process_time(), time.monotonic()
+        next_ping = time.monotonic()
         for _ in range(args.count):
+            next_ping += args.period
+            while time.monotonic() < next_ping:          # idle until the deadline, as a node does
+                executor.spin_once(timeout_sec=max(0.0, next_ping - time.monotonic()))
             value = round_trip()
             if value is None:
                 lost += 1
