@@ -17,6 +17,7 @@ import math
 import os
 import shutil
 import signal
+import struct
 import sys
 import time
 from pathlib import Path
@@ -74,35 +75,56 @@ class Progress:
 
 
 class Monitor:
-    """An rclpy node in the orchestrator: follows /clock and /fleet/status for progress."""
+    """An rclpy node in the orchestrator: follows /clock and /fleet/status for progress.
+
+    Both subscriptions are raw: the clock is 8 bytes to unpack, and a status message is only
+    deserialized when the loop looks at it (a few times a second), not at every step.
+    """
 
     def __init__(self, domain_id: int):
         os.environ['ROS_DOMAIN_ID'] = str(domain_id)
         os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
         import rclpy
         from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+        from rclpy.serialization import deserialize_message
         from rosgraph_msgs.msg import Clock
         from fleet_msgs.msg import FleetStatus
         self.rclpy = rclpy
+        self._deserialize = lambda data: deserialize_message(data, FleetStatus)
         self.context = rclpy.Context()
         rclpy.init(context=self.context, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
         self.node = rclpy.create_node('fleet_mission_monitor', context=self.context)
         self.executor = rclpy.executors.SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
         self.sim_time_s = None
-        self.status = None
+        self._status_data = self._status = None
         qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
         # Transient local: the simulator's last /clock arrives even if it is matched only after the
         # end (it then publishes nothing more; waiting for the wall timeout would fail the mission).
         self.node.create_subscription(Clock, '/clock', self._on_clock, QoSProfile(
-            depth=10, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL))
-        self.node.create_subscription(FleetStatus, '/fleet/status', self._on_status, qos)
+            depth=10, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL),
+            raw=True)
+        self.node.create_subscription(FleetStatus, '/fleet/status', self._on_status, qos, raw=True)
 
-    def _on_clock(self, msg):
-        self.sim_time_s = msg.clock.sec + msg.clock.nanosec * 1e-9
+    def _on_clock(self, data: bytes):
+        # rosgraph_msgs/Clock in CDR: 4-byte encapsulation (byte 1: 1 = little endian), int32 sec, uint32 nanosec.
+        if len(data) >= 12:
+            sec, nanosec = struct.unpack_from('<iI' if data[1] == 1 else '>iI', data, 4)
+            self.sim_time_s = sec + nanosec * 1e-9
 
-    def _on_status(self, msg):
-        self.status = msg
+    def _on_status(self, data: bytes):
+        self._status_data = data
+
+    @property
+    def status(self):
+        """The latest /fleet/status (fleet_msgs/FleetStatus), or None."""
+        if self._status_data is not None:
+            data, self._status_data = self._status_data, None
+            try:
+                self._status = self._deserialize(data)
+            except Exception:  # noqa: BLE001 - a malformed status only costs the progress line
+                pass
+        return self._status
 
     def spin(self, timeout_s: float):
         self.executor.spin_once(timeout_sec=timeout_s)
