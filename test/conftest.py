@@ -4,8 +4,6 @@ Every test that starts processes gets a ROS domain id of its own (reserved with 
 lock file, so parallel test runs and missions on this machine never share a DDS
 graph) and a ProcessGroup that stops every process it started, pass or fail.
 """
-import os
-import sys
 from pathlib import Path
 
 import pytest

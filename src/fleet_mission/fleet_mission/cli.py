@@ -151,7 +151,6 @@ def run(args) -> int:
     duration_s = d['mission']['duration_s']
     end_xi = d['mission']['end_xi']
     wall_timeout_s = d['mission']['wall_timeout_s'] or 10.0 * duration_s + 120.0
-    lockstep = d['simulation']['time_mode'] == 'lockstep'
 
     params_dir = out / 'params'
     params_dir.mkdir()

@@ -43,7 +43,7 @@ import numpy as np
 
 from . import tasks
 from .obstacle_avoidance import AvoidanceConfig, ObstacleAvoidance, validate_obstacles
-from .paths import Path, closest_xi, path_frame, path_from_config
+from .paths import closest_xi, path_frame, path_from_config
 
 
 def _check_positive(name: str, value: Any) -> float:

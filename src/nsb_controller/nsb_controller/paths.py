@@ -15,7 +15,7 @@ d2R_p/dt2 = R_p (S(w)^2 + S(omega_p' xi_dot^2 + omega_p xi_ddot)), w = omega_p x
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any, Mapping
 
 import numpy as np

@@ -9,7 +9,7 @@ from _traj import Trajectory
 from nsb_controller import tasks
 from nsb_controller.obstacle_avoidance import (AvoidanceConfig, ObstacleAvoidance, cone_angle,
                                                validate_obstacles)
-from nsb_controller.paths import StraightLinePath, SpiralPath
+from nsb_controller.paths import StraightLinePath
 
 R = 31.0
 C1 = AvoidanceConfig(cone_profile="c1")
