@@ -90,6 +90,7 @@ class HandPositionControllerNode(Node):
         self.odom = None           # (t_ns, eta, q, nu, omega)
         self.water = None          # (t_ns, nu_r, omega)
         self.mu = None             # (t_ns, mu)
+        self.prepared = None       # (t_ns, PreparedState, x1_ned, x1_dot_ned) of the complete state
         self.answered_ns = None
         # Wall times of the last state: the staleness timeout starts with the first state.
         self.state_arrival_wall = self.last_state_wall = time.monotonic()
@@ -175,6 +176,7 @@ class HandPositionControllerNode(Node):
             self.rejections.reject('odom', problem)
             return
         self.odom = (t_ns, eta, q / np.linalg.norm(q), nu, omega)
+        self.prepared = None
         self._on_state_part()
 
     def _on_water(self, data: bytes):
@@ -191,6 +193,7 @@ class HandPositionControllerNode(Node):
             self.rejections.reject('water_velocity', problem)
             return
         self.water = (t_ns, nu_r, omega)
+        self.prepared = None
         self._on_state_part()
 
     def _on_mu(self, data: bytes):
@@ -221,7 +224,7 @@ class HandPositionControllerNode(Node):
             return False
         if status == 'reset':
             self.get_logger().warning(f'{self.vehicle}: {topic} {reason}; starting over on the new clock')
-            self.odom = self.water = self.mu = None
+            self.odom = self.water = self.mu = self.prepared = None
             self.answered_ns = None
             for guard in self.stamp_guards.values():
                 guard.last_ns = None if guard is not self.stamp_guards[topic] else guard.last_ns
@@ -237,6 +240,8 @@ class HandPositionControllerNode(Node):
         if t_ns is None or t_ns == self.answered_ns:
             return
         self.state_arrival_wall = self.last_state_wall = time.monotonic()
+        # Do the mu-independent part of the solve now: when mu comes, little is left to do.
+        self._prepared_state(t_ns)
         mu_fresh = self.mu is not None and t_ns - self.mu[0] <= self.mu_timeout_ns
         if not self.lockstep or (self.mu is not None and self.mu[0] == t_ns) or (self.mu_absent and not mu_fresh):
             # realtime; or mu for this stamp is here; or the supervisor is known to be gone and
@@ -265,16 +270,24 @@ class HandPositionControllerNode(Node):
     def _failsafe_tau(self) -> np.ndarray:
         return np.array([min(self.failsafe_thrust_n, self.model.params.thrust_max_n), 0.0, 0.0])
 
+    def _prepared_state(self, t_ns: int):
+        """The state's part of the answer (solve terms, hand position and velocity), once per state."""
+        if self.prepared is None or self.prepared[0] != t_ns:
+            _, eta, q, nu, omega = self.odom
+            _, nu_r, _ = self.water
+            R = rotation_matrices(q[None, :])
+            # x2 comes with the solve (water-relative); dx1/dt from the ground-referenced nu (eq. (16)).
+            x1, x1_dot = hand_state(R, eta[None, :], nu[None, :], omega[None, :], self.h)
+            self.prepared = (t_ns, self.controller.prepare(R, nu_r[None, :], omega[None, :]), x1[0], x1_dot[0])
+        return self.prepared
+
     def _answer(self, t_ns: int):
         self.answered_ns = t_ns
-        _, eta, q, nu, omega = self.odom
-        _, nu_r, _ = self.water
-        R = rotation_matrices(q[None, :])
+        _, solve, x1, x1_dot = self._prepared_state(t_ns)
         mu_fresh = self.mu is not None and t_ns - self.mu[0] <= self.mu_timeout_ns
         if mu_fresh:
             mu = self.mu[1]
-            tau, saturated = self.controller.command(R, nu_r[None, :], omega[None, :], mu[None, :],
-                                                     t_s=t_ns / NS_PER_S)
+            tau, saturated = self.controller.command_prepared(solve, mu[None, :], t_s=t_ns / NS_PER_S)
             tau, saturated = tau[0], saturated[0]
             failsafe = False
         else:
@@ -284,10 +297,8 @@ class HandPositionControllerNode(Node):
             self.rejections.reject('odom', 'controller produced a non-finite command; failsafe')
             tau, saturated, failsafe = self._failsafe_tau(), np.zeros(3, bool), True
         self._publish_wrench(t_ns, tau, saturated, failsafe)
-        # x2 from the water-relative velocity, dx1/dt from the ground-referenced one (eq. (16)).
-        x1, x2 = hand_state(R, eta[None, :], nu_r[None, :], omega[None, :], self.h)
-        _, x1_dot = hand_state(R, eta[None, :], nu[None, :], omega[None, :], self.h)
-        self.hand_pub.publish(self.hand_encoder.encode(t_ns, x1[0], x1_dot[0], x2[0], mu, tau, saturated, failsafe))
+        self.hand_pub.publish(self.hand_encoder.encode(t_ns, x1, x1_dot, solve.x2_ned[0], mu, tau, saturated,
+                                                       failsafe))
         if self.last_diag_ns is None or t_ns - self.last_diag_ns >= NS_PER_S:
             self.last_diag_ns = t_ns
             self._publish_diagnostics(t_ns)

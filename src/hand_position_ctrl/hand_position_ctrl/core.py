@@ -43,6 +43,7 @@ __all__ = [
     "SaturationStats",
     "HandCommand",
     "CommandDetails",
+    "PreparedState",
     "HandPositionController",
     "HandAccelerationObserver",
 ]
@@ -160,6 +161,19 @@ class CommandDetails(NamedTuple):
     d_hat_ned: Optional[np.ndarray]  # (n, 3) observer estimate, None without observer
 
 
+class PreparedState(NamedTuple):
+    """The part of the solve that does not depend on mu, for n states (:meth:`HandPositionController.prepare`).
+
+    A node computes it as soon as a state is in, so that when mu arrives only a 3x3 product is left."""
+
+    R_ned_body: np.ndarray        # (n, 3, 3)
+    nu_r_body: np.ndarray         # (n, 3)
+    omega_body: np.ndarray        # (n, 3)
+    coriolis_hand_body: np.ndarray  # (n, 3) omega x (nu_r + omega x L)
+    model_term_body: np.ndarray   # (n, 3) P M^-1 n(zeta_r, R)
+    x2_ned: np.ndarray            # (n, 3) hand velocity relative to the water, eq. (16b)
+
+
 class HandPositionController:
     """Hand-position input solve for n vehicles sharing one model (see module docstring).
 
@@ -207,14 +221,22 @@ class HandPositionController:
         self.last: Optional[CommandDetails] = None
 
     # -- the exact solve ---------------------------------------------------------------------------
-    def compute(self, R_ned_body, nu_r_body, omega_body, mu_ned) -> np.ndarray:
-        """Raw (unclipped) tau (n, 3) with dx2/dt = mu_ned exactly: (P M^-1 B) tau = a + P M^-1 n."""
+    def prepare(self, R_ned_body, nu_r_body, omega_body) -> PreparedState:
+        """Everything of the solve that depends on the state only (see :meth:`solve`)."""
         R, nu, om = _as_inputs(R_ned_body, nu_r_body, omega_body)
-        mu = np.broadcast_to(np.asarray(mu_ned, dtype=float), (R.shape[0], 3))
         s = nu + _omega_cross_l(om, self.h)                          # nu_r + omega x L
-        a = np.einsum("nji,nj->ni", R, mu) - _cross(om, s)          # R^T mu - omega x (nu_r + omega x L)
         n_vec = self.model.coriolis_damping_restoring(R, nu, om)     # n(zeta_r, R), (n, 6)
-        return (a + n_vec @ self._P_Minv_T) @ self._A_inv_T
+        return PreparedState(R, nu, om, _cross(om, s), n_vec @ self._P_Minv_T, np.einsum("nij,nj->ni", R, s))
+
+    def solve(self, prepared: PreparedState, mu_ned) -> np.ndarray:
+        """Raw (unclipped) tau (n, 3) with dx2/dt = mu_ned exactly: (P M^-1 B) tau = a + P M^-1 n."""
+        mu = np.broadcast_to(np.asarray(mu_ned, dtype=float), (prepared.R_ned_body.shape[0], 3))
+        a = np.einsum("nji,nj->ni", prepared.R_ned_body, mu) - prepared.coriolis_hand_body   # R^T mu - omega x s
+        return (a + prepared.model_term_body) @ self._A_inv_T
+
+    def compute(self, R_ned_body, nu_r_body, omega_body, mu_ned) -> np.ndarray:
+        """:meth:`solve` of :meth:`prepare`, in one call."""
+        return self.solve(self.prepare(R_ned_body, nu_r_body, omega_body), mu_ned)
 
     def hand_state(self, R_ned_body, eta_ned, nu_r_body, omega_body):
         return hand_state(R_ned_body, eta_ned, nu_r_body, omega_body, self.h)
@@ -222,17 +244,19 @@ class HandPositionController:
     # -- what a node sends -------------------------------------------------------------------------
     def command(self, R_ned_body, nu_r_body, omega_body, mu_ned, t_s: Optional[float] = None) -> HandCommand:
         """Clipped tau and saturation flags; with an observer, solves for mu - d_hat (needs the time t_s)."""
-        R, nu, om = _as_inputs(R_ned_body, nu_r_body, omega_body)
-        mu = np.broadcast_to(np.asarray(mu_ned, dtype=float), (R.shape[0], 3))
+        return self.command_prepared(self.prepare(R_ned_body, nu_r_body, omega_body), mu_ned, t_s)
+
+    def command_prepared(self, prepared: PreparedState, mu_ned, t_s: Optional[float] = None) -> HandCommand:
+        """:meth:`command` for a state already :meth:`prepare`d."""
+        mu = np.broadcast_to(np.asarray(mu_ned, dtype=float), (prepared.R_ned_body.shape[0], 3))
         d_hat = None
         if self.observer is not None:
             if t_s is None:
                 raise ValueError("command(): the disturbance observer needs the time t_s (s)")
-            x2 = np.einsum("nij,nj->ni", R, nu + _omega_cross_l(om, self.h))
-            d_hat = self.observer.update(t_s, x2)
+            d_hat = self.observer.update(t_s, prepared.x2_ned)
             mu = mu - d_hat
-        tau_raw = self.compute(R, nu, om, mu)
-        tau, sat = self.model.clip_inputs(tau_raw, nu[:, 0])
+        tau_raw = self.solve(prepared, mu)
+        tau, sat = self.model.clip_inputs(tau_raw, prepared.nu_r_body[:, 0])
         if self.observer is not None:
             self.observer.record(mu, sat.any(axis=1))
         self.stats.add(tau_raw, tau, sat)
