@@ -178,3 +178,41 @@ def test_realtime_mode_paces_by_wall_clock_and_uses_the_latest_command(procs, ro
     assert np.all(np.diff(stamps) > 0) and np.all(np.diff(stamps) % 100_000_000 == 0)
     # auv0 (10 N) speeds up from 1 m/s towards 1.6 m/s; auv1 (no command: zero thrust) slows down.
     assert series['auv0'][-1, 8] > 1.1 > series['auv1'][-1, 8]
+
+
+def test_realtime_mode_reports_the_state_stamp_to_command_latency(procs, ros_in_test, tmp_path):
+    """Each command answering a published state counts once: its receipt time minus the state's
+    due wall time. The figure is in /diagnostics and in the log at the end time."""
+    from faults_helpers import Diagnostics
+    from fleet_common import conversions as cv
+    from fleet_common.qos import COMMAND_QOS, STATE_QOS
+    from geometry_msgs.msg import WrenchStamped
+    from nav_msgs.msg import Odometry
+
+    node, executor = make_node(ros_in_test, 'rt_answerer')
+    diagnostics = Diagnostics(node)
+    pubs = {v: node.create_publisher(WrenchStamped, f'/{v}/wrench_cmd', COMMAND_QOS) for v in NAMES}
+    answered = []
+
+    def answer(v, msg):
+        stamp = cv.stamp_to_ns(msg.header.stamp)
+        pubs[v].publish(cv.arrays_to_wrench(v, stamp, [5.0, 0.0, 0.0]))
+        pubs[v].publish(cv.arrays_to_wrench(v, stamp, [5.0, 0.0, 0.0]))   # a repeat: not counted again
+        answered.append(stamp)
+
+    for v in NAMES:
+        node.create_subscription(Odometry, f'/{v}/odom', lambda m, v=v: answer(v, m), STATE_QOS)
+    sim = procs.start_node('sim', 'auv_fleet_sim', 'fleet_sim',
+                           ['--params-file', str(sim_params(tmp_path, time_mode='realtime', end_time_s=3.0))])
+    status = 'fleet_sim: inputs'
+    assert spin_until(executor, lambda: 'end time' in sim.log_path.read_text() and
+                      diagnostics.value(status, 'command latency p99 [ms]') is not None, 30,
+                      watch=[sim]), sim.log_tail()
+    p50 = float(diagnostics.value(status, 'command latency p50 [ms]'))
+    p99 = float(diagnostics.value(status, 'command latency p99 [ms]'))
+    # A receipt after the state went out, and not absurdly late (a wrong time origin gives years).
+    assert 0.0 < p50 <= p99 < 5000.0, (p50, p99)
+    line = [t for t in sim.log_path.read_text().splitlines() if 'state stamp -> command received' in t][-1]
+    count = int(line.rsplit('over ', 1)[1].split()[0])
+    # One per answered state and vehicle (the repeats are not counted): 31 states x 2 vehicles.
+    assert 2 * 20 <= count <= len(answered), (count, len(answered))

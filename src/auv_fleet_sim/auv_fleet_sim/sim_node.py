@@ -11,10 +11,13 @@ Time modes:
             t_k arrived, then integrate to k+1. Deterministic and as fast as the graph goes.
             A command missing after ``lockstep_timeout_s`` of wall time is reported and the
             step goes on with that vehicle's last command: the simulator never hangs.
-  realtime  paced by the wall clock; the latest command of each vehicle is used.
+  realtime  paced by the wall clock; the latest command of each vehicle is used. The latency
+            from a state's stamp (its due wall time) to the receipt of each vehicle's command for
+            that stamp is reported in /diagnostics and logged at the end time.
 """
 from __future__ import annotations
 
+import collections
 import time
 
 import numpy as np
@@ -119,6 +122,9 @@ class FleetSimNode(Node):
                                                   clock=self.steady_clock)
         else:
             self.wall_start = None
+            self.wall_start_sim_ns = None
+            # State stamp (due wall time) -> command received [ms], first command per vehicle and stamp.
+            self.command_latency_ms = collections.deque(maxlen=100_000)
             # One tick per state period: rcl timers keep absolute deadlines, so states go out on time.
             self.create_timer(self.state_period_ns / NS_PER_S, self._realtime_tick, clock=self.steady_clock)
         self.get_logger().info(
@@ -258,6 +264,8 @@ class FleetSimNode(Node):
         if self.time_mode == 'lockstep' and stamp_ns != self.barrier.step_ns:
             # Late reply to an earlier step (after a timeout): too late to use, not an error of the sender.
             return
+        if self.time_mode == 'realtime' and stamp_ns != self.last_command_ns[name]:
+            self._record_command_latency(stamp_ns)
         self.last_command_ns[name] = stamp_ns
         self.world.set_command(index, cv.tau_from_wrench(force, torque))
         if self.time_mode == 'lockstep' and self.barrier.arrive(name, stamp_ns) and self.barrier.complete:
@@ -313,7 +321,7 @@ class FleetSimNode(Node):
     def _realtime_tick(self):
         now = time.monotonic()
         if self.wall_start is None:
-            self.wall_start = now
+            self.wall_start, self.wall_start_sim_ns = now, self.world.t_ns
             self._publish_state()
             return
         # One step per tick; after a stall longer than a period, catch up with the wall clock.
@@ -324,6 +332,21 @@ class FleetSimNode(Node):
             if self.steps < due_steps:
                 continue
             self._publish_state()
+
+    def _record_command_latency(self, stamp_ns: int):
+        if self.wall_start_sim_ns is None:
+            return
+        offset_ns = stamp_ns - self.wall_start_sim_ns
+        if offset_ns >= 0 and offset_ns % self.state_period_ns == 0:    # answers a state we published
+            due_wall = self.wall_start + offset_ns / NS_PER_S
+            self.command_latency_ms.append((time.monotonic() - due_wall) * 1e3)
+
+    def command_latency_summary(self):
+        """Real time: (p50, p99, count) of state stamp -> command received [ms], or None."""
+        if self.time_mode != 'realtime' or not self.command_latency_ms:
+            return None
+        p50, p99 = np.percentile(np.fromiter(self.command_latency_ms, float), [50, 99])
+        return float(p50), float(p99), len(self.command_latency_ms)
 
     # ---------------------------------------------------------------- output
     def _publish_state(self):
@@ -361,6 +384,16 @@ class FleetSimNode(Node):
             self._publish_diagnostics(stamp)
         if self.finished:
             self.get_logger().info(f'end time {t_ns / NS_PER_S:g} s reached; holding the final state')
+            latency = self.command_latency_summary()
+            if latency:
+                self.get_logger().info('real time: state stamp -> command received: p50 %.3f ms, p99 %.3f ms '
+                                       'over %d commands' % latency)
+
+    def _latency_key_values(self):
+        latency = self.command_latency_summary()
+        if latency is None:
+            return []
+        return [('command latency p50 [ms]', f'{latency[0]:.2f}'), ('command latency p99 [ms]', f'{latency[1]:.2f}')]
 
     def _publish_diagnostics(self, stamp):
         stats = self.world.stats
@@ -383,7 +416,7 @@ class FleetSimNode(Node):
             'fleet_sim: inputs', 'fleet_sim', diag.WARN if rejected else diag.OK,
             f'{rejected} rejected messages' if rejected else 'ok',
             [('sim time [s]', f'{self.world.t_s:.2f}'), ('time mode', self.time_mode),
-             *self.rejections.key_values()]))
+             *self._latency_key_values(), *self.rejections.key_values()]))
         self.diag_pub.publish(diag.make_array(stamp, statuses))
 
 

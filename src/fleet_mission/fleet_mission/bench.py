@@ -30,6 +30,7 @@ import json
 import math
 import os
 import platform
+import re
 import shutil
 import signal
 import subprocess
@@ -225,6 +226,19 @@ def run_roundtrip(cfg, work: Path, executor: str = 'single', period_s: float = 0
             'lost': data['lost'], 'ping_cpu_ms_per_roundtrip': 1e3 * data['ping_cpu_s'] / max(1, rtt_ms.size)}
 
 
+def _sim_command_latency(sim_log: Path) -> Optional[dict]:
+    """Real time: the simulator's own state stamp -> command received figures (its end-time log line)."""
+    try:
+        text = sim_log.read_text(errors='replace')
+    except OSError:
+        return None
+    found = re.findall(r'state stamp -> command received: p50 ([0-9.]+) ms, p99 ([0-9.]+) ms over (\d+)', text)
+    if not found:
+        return None
+    p50, p99, count = found[-1]
+    return {'p50': float(p50), 'p99': float(p99), 'count': int(count)}
+
+
 def _probe_latencies(probe: dict, vehicle: str = 'auv0') -> dict:
     """Per stamp t: receive times (probe clock) of odom(t), mu(t), wrench(t) and odom(t + period)."""
     topics = probe.get('topics', {})
@@ -372,6 +386,9 @@ def run_mission(name: str, scenario_file: Path, work: Path, record: bool, probe:
         cpu['machine_share_used_by_mission'] = cpu['tree_cpu_s'] / (ncpu * cpu['wall_s']) if cpu['wall_s'] > 0 \
             else 0.0
         result['cpu'] = cpu
+    sim_latency = _sim_command_latency(sim_log)
+    if sim_latency:
+        result['sim_command_latency'] = sim_latency
     if probe and probe_file.is_file():
         data = json.loads(probe_file.read_text())
         result['probe_cpu_s'] = data.get('probe_cpu_s')
@@ -490,6 +507,10 @@ def build_table(res: dict) -> List[str]:
         hops = [f'{k[:-3]} p50 {v["p50"]:.2f} / p99 {v["p99"]:.2f} ms' for k, v in hops if v]
         if hops:
             lines.append('    auv0 hops (probe): ' + '; '.join(hops))
+        sim_lat = mission.get('sim_command_latency')
+        if sim_lat:
+            lines.append(f'    simulator: state stamp -> command received p50 {sim_lat["p50"]:.2f} / p99 '
+                         f'{sim_lat["p99"]:.2f} ms over {sim_lat["count"]} commands')
     core = d.get('core')
     if core:
         ps = core['per_step_us']
@@ -542,13 +563,14 @@ NOTES = {
                        'is the control graph of DESIGN section 1 alone. details.fleet50_recorded (full mode, '
                        'shorter) is the same mission with the recorder (250 topics), RTF from its metrics.json. '
                        'No obstacles; spacing 15 m > d_COLAV, so neither COLAV nor obstacle avoidance is active.',
-    'realtime_latency_ms': 'paper mission in simulation.time_mode realtime (--no-record). A passive probe '
-                           'process (bench_tools.latency_probe) records CLOCK_MONOTONIC at receipt of /auv0/odom '
-                           'stamped t and of /auv0/wrench_cmd stamped t; latency = wrench receipt - odom receipt. '
-                           'That is state -> command as a third subscriber sees it, about what the simulator '
-                           'sees (both are subscribers of the same publishers on one host). In real time the '
-                           'controller answers each state at once with the latest mu, so the supervisor is not '
-                           'on this path; odom -> mu (the supervisor) is in details.realtime.latency.',
+    'realtime_latency_ms': 'paper mission in simulation.time_mode realtime (--no-record), 3 vehicles. The '
+                           'simulator measures it: for the first command of each vehicle answering a state it '
+                           'published, receipt time (CLOCK_MONOTONIC) - the state stamp as wall time (the tick '
+                           'the state was due at), so it includes the physics and publishing before the state '
+                           'goes out. p50/p99 over every command of the mission (its end-time log line, also in '
+                           '/diagnostics). details.realtime.latency has what a passive probe process sees '
+                           '(odom receipt -> wrench receipt for auv0, and odom -> mu: in real time the '
+                           'controller answers at once with the latest mu, the supervisor is not on the path).',
     'disturbance': 'phases.<phase>.foreign_share = CPU time used by other processes on the machine during the '
                    'phase / (nproc x wall time). Above 0.10 the table warns: the machine is shared, figures of that '
                    'phase are slower than this code on an idle machine. --wait-idle S waits for a quiet machine.',
@@ -710,7 +732,7 @@ def main(argv=None) -> int:
     real = phase('realtime', realtime_with_retry)
     if real:
         details['realtime'] = real
-        lat = (real.get('latency') or {}).get('odom_to_wrench_ms')
+        lat = real.get('sim_command_latency')
         if real['failed_attempts']:
             warnings['realtime'] = f'{len(real["failed_attempts"])} failed attempt(s): ' + \
                 '; '.join(str(f.get('exit_reason')) for f in real['failed_attempts'])
