@@ -27,7 +27,7 @@ from geometry_msgs.msg import AccelStamped, TwistStamped, WrenchStamped
 from nav_msgs.msg import Odometry
 
 from fleet_msgs.msg import ObstacleTrack, ObstacleTrackArray
-from rclpy.serialization import deserialize_message
+from rclpy.serialization import deserialize_message, serialize_message
 
 from .cdr import CdrError, StampedEncoder, decode_stamped
 
@@ -150,56 +150,44 @@ _PLAIN_CDR = (b'\x00\x00', b'\x00\x01')
 
 
 def _decode(data: bytes, msg_type, n_strings: int, n_doubles: int):
-    """Plain CDR fast path; another encapsulation (e.g. XCDR2 from some middleware) goes through
-    rclpy's deserializer. Raises CdrError for bytes that are not a well-formed message."""
-    if bytes(data[:2]) in _PLAIN_CDR:
-        return decode_stamped(data, n_strings, n_doubles)
-    try:
-        msg = deserialize_message(bytes(data), msg_type)
-    except Exception as err:  # noqa: BLE001 - the deserializer raises plain RuntimeErrors
-        raise CdrError(f'cannot deserialize {msg_type.__name__}: {err}') from None
-    return None, msg, None
+    """Plain CDR -> (t_ns, strings, doubles); raises CdrError for bytes that are not a well-formed
+    message. Another encapsulation (e.g. XCDR2 from some middleware) is re-encoded by rclpy first."""
+    if bytes(data[:2]) not in _PLAIN_CDR:
+        try:
+            data = serialize_message(deserialize_message(bytes(data), msg_type))
+        except Exception as err:  # noqa: BLE001 - the deserializer raises plain RuntimeErrors
+            raise CdrError(f'cannot deserialize {msg_type.__name__}: {err}') from None
+    return decode_stamped(data, n_strings, n_doubles)
 
 
 def odometry_from_cdr(data: bytes):
     """Serialized nav_msgs/Odometry -> (t_ns, frame_id, child_frame_id, eta_ned, q_ned_body [w,x,y,z],
     nu_body, omega_body); raises CdrError if malformed. Arrays are fresh copies."""
     t_ns, strings, values = _decode(data, Odometry, 2, ODOMETRY_DOUBLES)
-    if t_ns is None:
-        msg = strings
-        return (stamp_to_ns(msg.header.stamp), msg.header.frame_id, msg.child_frame_id,
-                *odometry_to_arrays(msg))
     q_xyzw = values[_QUATERNION_XYZW]
     return (t_ns, strings[0].decode('utf-8', 'replace'), strings[1].decode('utf-8', 'replace'),
             values[_POSITION].copy(), np.array((q_xyzw[3], q_xyzw[0], q_xyzw[1], q_xyzw[2])),
             values[_LINEAR].copy(), values[_ANGULAR].copy())
 
 
-def _vector_pair_from_cdr(data: bytes, msg_type, to_arrays):
+def _vector_pair_from_cdr(data: bytes, msg_type):
     t_ns, strings, values = _decode(data, msg_type, 1, 6)
-    if t_ns is None:
-        msg = strings
-        return (stamp_to_ns(msg.header.stamp), msg.header.frame_id, *to_arrays(msg))
     return t_ns, strings[0].decode('utf-8', 'replace'), values[:3].copy(), values[3:].copy()
 
 
 def twist_from_cdr(data: bytes):
     """Serialized TwistStamped -> (t_ns, frame_id, linear (3,), angular (3,))."""
-    return _vector_pair_from_cdr(data, TwistStamped, twist_to_arrays)
+    return _vector_pair_from_cdr(data, TwistStamped)
 
 
 def accel_from_cdr(data: bytes):
     """Serialized AccelStamped -> (t_ns, frame_id, linear (3,), angular (3,))."""
-    return _vector_pair_from_cdr(data, AccelStamped, lambda m: (accel_to_array(m), _vector3(m.accel.angular)))
+    return _vector_pair_from_cdr(data, AccelStamped)
 
 
 def wrench_from_cdr(data: bytes):
     """Serialized WrenchStamped -> (t_ns, frame_id, force (3,), torque (3,))."""
-    return _vector_pair_from_cdr(data, WrenchStamped, wrench_to_arrays)
-
-
-def _vector3(v) -> np.ndarray:
-    return np.array((v.x, v.y, v.z))
+    return _vector_pair_from_cdr(data, WrenchStamped)
 
 
 class OdometryEncoder:

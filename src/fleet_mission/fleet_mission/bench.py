@@ -441,10 +441,13 @@ def build_table(res: dict) -> List[str]:
     lines.append('')
     row('bare_roundtrip_ms (median)', res.get('bare_roundtrip_ms'), 'ms')
     row('bare_roundtrip_ms_p99', res.get('bare_roundtrip_ms_p99'), 'ms')
-    ev = res.get('details', {}).get('roundtrip_events')
-    if ev:
-        row('  (EventsExecutor: median)', ev['median_ms'], 'ms')
-        row('  (EventsExecutor: p99)', ev['p99_ms'], 'ms')
+
+    def median_and_p99(label, stats):
+        if stats:
+            row(f'  ({label}: median)', stats['median_ms'], 'ms')
+            row(f'  ({label}: p99)', stats['p99_ms'], 'ms')
+
+    median_and_p99('EventsExecutor', res.get('details', {}).get('roundtrip_events'))
     row('lockstep_rtf', res.get('lockstep_rtf'), 'x')
     row('lockstep_step_ms', res.get('lockstep_step_ms'), 'ms')
     row('graph_overhead_ratio', res.get('graph_overhead_ratio'), '')
@@ -469,10 +472,7 @@ def build_table(res: dict) -> List[str]:
     row('lockstep_rtf_50', res.get('lockstep_rtf_50'), 'x')
     row('realtime_latency_ms_p50', res.get('realtime_latency_ms_p50'), 'ms')
     row('realtime_latency_ms_p99', res.get('realtime_latency_ms_p99'), 'ms')
-    paced = res.get('details', {}).get('roundtrip_paced')
-    if paced:
-        row('  (bare round trip at 10 Hz: median)', paced['median_ms'], 'ms')
-        row('  (bare round trip at 10 Hz: p99)', paced['p99_ms'], 'ms')
+    median_and_p99('bare round trip at 10 Hz', res.get('details', {}).get('roundtrip_paced'))
     d = res.get('details', {})
     lines.append('')
     lines.append('where the time goes')
