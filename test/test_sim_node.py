@@ -205,14 +205,15 @@ def test_realtime_mode_reports_the_state_stamp_to_command_latency(procs, ros_in_
     sim = procs.start_node('sim', 'auv_fleet_sim', 'fleet_sim',
                            ['--params-file', str(sim_params(tmp_path, time_mode='realtime', end_time_s=3.0))])
     status = 'fleet_sim: inputs'
-    assert spin_until(executor, lambda: 'end time' in sim.log_path.read_text() and
+    summary = 'state stamp -> command received'      # logged after the end time is reached
+    assert spin_until(executor, lambda: summary in sim.log_path.read_text() and
                       diagnostics.value(status, 'command latency p99 [ms]') is not None, 30,
                       watch=[sim]), sim.log_tail()
     p50 = float(diagnostics.value(status, 'command latency p50 [ms]'))
     p99 = float(diagnostics.value(status, 'command latency p99 [ms]'))
     # A receipt after the state went out, and not absurdly late (a wrong time origin gives years).
     assert 0.0 < p50 <= p99 < 5000.0, (p50, p99)
-    line = [t for t in sim.log_path.read_text().splitlines() if 'state stamp -> command received' in t][-1]
+    line = [t for t in sim.log_path.read_text().splitlines() if summary in t][-1]
     count = int(line.rsplit('over ', 1)[1].split()[0])
     # One per answered state and vehicle (the repeats are not counted): 31 states x 2 vehicles.
     assert 2 * 20 <= count <= len(answered), (count, len(answered))
