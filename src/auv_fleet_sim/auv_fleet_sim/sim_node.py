@@ -12,8 +12,8 @@ Time modes:
             A command missing after ``lockstep_timeout_s`` of wall time is reported and the
             step goes on with that vehicle's last command: the simulator never hangs.
   realtime  paced by the wall clock; the latest command of each vehicle is used. The latency
-            from a state's stamp (its due wall time) to the receipt of each vehicle's command for
-            that stamp is reported in /diagnostics and logged at the end time.
+            from a state's stamp (the tick at which sim time reached it) to the receipt of each
+            vehicle's command for that stamp is reported in /diagnostics and logged at the end time.
 """
 from __future__ import annotations
 
@@ -122,8 +122,9 @@ class FleetSimNode(Node):
                                                   clock=self.steady_clock)
         else:
             self.wall_start = None
-            self.wall_start_sim_ns = None
-            # State stamp (due wall time) -> command received [ms], first command per vehicle and stamp.
+            # Sim time reaches a state's stamp at the tick that publishes it: stamp -> tick wall time
+            # for the last few states, and stamp -> command received [ms] (first per vehicle and stamp).
+            self.tick_wall_of_stamp = collections.OrderedDict()
             self.command_latency_ms = collections.deque(maxlen=100_000)
             # One tick per state period: rcl timers keep absolute deadlines, so states go out on time.
             self.create_timer(self.state_period_ns / NS_PER_S, self._realtime_tick, clock=self.steady_clock)
@@ -321,8 +322,8 @@ class FleetSimNode(Node):
     def _realtime_tick(self):
         now = time.monotonic()
         if self.wall_start is None:
-            self.wall_start, self.wall_start_sim_ns = now, self.world.t_ns
-            self._publish_state()
+            self.wall_start = now
+            self._publish_realtime_state(now)
             return
         # One step per tick; after a stall longer than a period, catch up with the wall clock.
         due_steps = max(self.steps + 1, int((now - self.wall_start) * NS_PER_S // self.state_period_ns))
@@ -331,15 +332,18 @@ class FleetSimNode(Node):
             self.steps += 1
             if self.steps < due_steps:
                 continue
-            self._publish_state()
+            self._publish_realtime_state(now)
+
+    def _publish_realtime_state(self, tick_wall: float):
+        self.tick_wall_of_stamp[self.world.t_ns] = tick_wall
+        while len(self.tick_wall_of_stamp) > 64:       # answers older than 6 s are not latency
+            self.tick_wall_of_stamp.popitem(last=False)
+        self._publish_state()
 
     def _record_command_latency(self, stamp_ns: int):
-        if self.wall_start_sim_ns is None:
-            return
-        offset_ns = stamp_ns - self.wall_start_sim_ns
-        if offset_ns >= 0 and offset_ns % self.state_period_ns == 0:    # answers a state we published
-            due_wall = self.wall_start + offset_ns / NS_PER_S
-            self.command_latency_ms.append((time.monotonic() - due_wall) * 1e3)
+        tick_wall = self.tick_wall_of_stamp.get(stamp_ns)
+        if tick_wall is not None:                      # answers a state we published
+            self.command_latency_ms.append((time.monotonic() - tick_wall) * 1e3)
 
     def command_latency_summary(self):
         """Real time: (p50, p99, count) of state stamp -> command received [ms], or None."""

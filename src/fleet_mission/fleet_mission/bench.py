@@ -565,9 +565,9 @@ NOTES = {
                        'No obstacles; spacing 15 m > d_COLAV, so neither COLAV nor obstacle avoidance is active.',
     'realtime_latency_ms': 'paper mission in simulation.time_mode realtime (--no-record), 3 vehicles. The '
                            'simulator measures it: for the first command of each vehicle answering a state it '
-                           'published, receipt time (CLOCK_MONOTONIC) - the state stamp as wall time (the tick '
-                           'the state was due at), so it includes the physics and publishing before the state '
-                           'goes out. p50/p99 over every command of the mission (its end-time log line, also in '
+                           'published, receipt time (CLOCK_MONOTONIC) - the state stamp as wall time (the timer tick '
+                           'at which sim time reached it), so it includes the physics and publishing before the '
+                           'state goes out. p50/p99 over every command of the mission (its end-time log line, also in '
                            '/diagnostics). details.realtime.latency has what a passive probe process sees '
                            '(odom receipt -> wrench receipt for auv0, and odom -> mu: in real time the '
                            'controller answers at once with the latest mu, the supervisor is not on the path).',
