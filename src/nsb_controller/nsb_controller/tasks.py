@@ -147,6 +147,39 @@ def _pair_indices(n: int) -> tuple[np.ndarray, np.ndarray]:
     return i, j
 
 
+@lru_cache(maxsize=32)
+def _upper_triangle(n: int) -> np.ndarray:
+    """(n, n) bool, True above the diagonal (read-only)."""
+    return _read_only(np.triu(np.ones((n, n), dtype=bool), 1))
+
+
+#: From this many vehicles on, the pair search first rules out the pairs that are certainly far
+#: apart (one matrix product instead of gathering all n (n - 1) / 2 pairs); below, gathering is cheaper.
+PREFILTER_MIN_N = 40
+#: Pairs closer than d_colav + this [m] by the cheap bound are checked exactly (its rounding error
+#: is ~1e-16 of the fleet's squared extent: far below this margin).
+PREFILTER_MARGIN_M = 1.0
+
+
+def _candidate_pairs(p_ned: np.ndarray, d_colav: float) -> tuple[np.ndarray, np.ndarray]:
+    """Index pairs i < j, in np.triu_indices order, that may be closer than d_colav: every pair
+    for a small fleet; for a large one, those whose squared distance from the Gram matrix of the
+    centred points, |c_i|^2 + |c_j|^2 - 2 c_i.c_j, is below (d_colav + margin)^2. The exact
+    distance of each candidate is then computed as for every pair, so the pairs found (and their
+    values) are the same either way."""
+    n = p_ned.shape[0]
+    if n < PREFILTER_MIN_N:
+        return _pair_indices(n)
+    c = p_ned - p_ned.mean(axis=0)
+    sq = np.einsum("ij,ij->i", c, c)
+    d2 = c @ c.T
+    d2 *= -2.0
+    d2 += sq[:, None]
+    d2 += sq[None, :]
+    bound = (d_colav + PREFILTER_MARGIN_M) ** 2 + 1e-12 * float(sq.max())
+    return np.divmod(np.flatnonzero((d2 < bound) & _upper_triangle(n)), n)   # row-major, like np.nonzero
+
+
 @dataclass(frozen=True)
 class ColavPairs:
     """Active COLAV pairs (20): indices i < j into the fleet, ||p_i - p_j|| < d_colav."""
@@ -180,8 +213,9 @@ _NO_PAIRS = ColavPairs(i=_read_only(np.zeros(0, int)), j=_read_only(np.zeros(0, 
 
 def find_colav_pairs(p_ned: np.ndarray, d_colav: float, movable: np.ndarray) -> ColavPairs:
     """Vectorized pair search (20). Pairs of two immovable vehicles are skipped."""
-    n = p_ned.shape[0]
-    ii, jj = _pair_indices(n)
+    ii, jj = _candidate_pairs(p_ned, d_colav)
+    if not ii.size:
+        return _NO_PAIRS
     diff = p_ned[ii] - p_ned[jj]
     dist = np.sqrt(np.einsum("ij,ij->i", diff, diff))
     sel = dist < d_colav

@@ -73,6 +73,56 @@ def test_close_pairs_keep_their_true_direction_and_rates():
     assert jdot_v[0] == pytest.approx(sigma_ddot, rel=1e-6)   # no acceleration: J1dot v alone
 
 
+def _pairs_one_by_one(p, d_colav, movable):
+    """(20) written out pair by pair: (i, j, distance, unit vector) for i < j in row order."""
+    found = []
+    for i in range(len(p)):
+        for j in range(i + 1, len(p)):
+            diff = p[i] - p[j]
+            dist = math.sqrt(diff[0] * diff[0] + diff[1] * diff[1] + diff[2] * diff[2])
+            if dist < d_colav and (movable[i] or movable[j]):
+                found.append((i, j, dist, diff / dist))
+    return found
+
+
+def _large_fleet(n):
+    """n vehicles about 12 m apart on a line far from the origin, with pairs just inside
+    (0, 1) and just outside (2, 3) d_colav = 10 m, and about one in five stale."""
+    rng = np.random.default_rng(n)
+    line = np.zeros((n, 3))
+    line[:, 0] = 12.0 * np.arange(n)
+    p = line + rng.normal(scale=2.0, size=(n, 3)) + np.array([3.0e4, -2.0e4, 50.0])
+    p[1] = p[0] + np.array([10.0 - 1e-9, 0.0, 0.0])
+    p[3] = p[2] + np.array([0.0, 10.0 + 1e-9, 0.0])
+    return p, rng.random(n) > 0.2
+
+
+@pytest.mark.parametrize("n", [tasks.PREFILTER_MIN_N - 1, tasks.PREFILTER_MIN_N, 200])
+def test_the_pair_search_of_a_large_fleet_finds_every_pair_and_only_those(n):
+    """A large fleet's search rules far pairs out first (tasks.PREFILTER_MIN_N): the pairs, their
+    order and their values must be the pair-by-pair ones."""
+    p, movable = _large_fleet(n)
+    pairs = tasks.find_colav_pairs(p, 10.0, movable)
+    expected = _pairs_one_by_one(p, 10.0, movable)
+    assert expected and len(expected) < n                  # some pairs close, most far apart
+    assert pairs.as_array().tolist() == [[i, j] for i, j, _, _ in expected]
+    assert (0, 1) in {(i, j) for i, j, _, _ in expected} and (2, 3) not in {(i, j) for i, j, _, _ in expected}
+    np.testing.assert_allclose(pairs.dist, [d for _, _, d, _ in expected], rtol=1e-15, atol=0)
+    np.testing.assert_allclose(pairs.u, [u for _, _, _, u in expected], rtol=1e-14, atol=1e-15)
+
+
+def test_ruling_far_pairs_out_first_changes_no_bit(monkeypatch):
+    """The prefilter only saves time: the search over every pair gives the same arrays, bit for bit
+    (lockstep missions are reproducible across this change)."""
+    p, movable = _large_fleet(200)
+    pairs = tasks.find_colav_pairs(p, 10.0, movable)
+    monkeypatch.setattr(tasks, "PREFILTER_MIN_N", 10**9)
+    every = tasks.find_colav_pairs(p, 10.0, movable)
+    assert pairs.count > 5
+    for a, b in ((pairs.i, every.i), (pairs.j, every.j), (pairs.dist, every.dist), (pairs.u, every.u)):
+        assert a.dtype == b.dtype and np.array_equal(a, b)
+
+
 def test_no_pairs_is_a_shared_read_only_result():
     far = np.array([[0.0, 0.0, 0.0], [50.0, 0.0, 0.0]])
     pairs = tasks.find_colav_pairs(far, 10.0, np.ones(2, bool))
