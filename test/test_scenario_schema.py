@@ -9,6 +9,7 @@ import dataclasses
 import math
 import subprocess
 
+import numpy as np
 import pytest
 import yaml
 
@@ -96,6 +97,7 @@ WRONG_TYPES = {
     'str_list': ['auv0', [1, 2, 3], [['auv0']]],
     'obstacles': ['cylinder', {'id': 'x'}, 5],
     'path': ['spiral', [1, 2], 5.0],
+    'pattern': ['grid', [1, 2], 5.0, True],
 }
 
 
@@ -153,7 +155,8 @@ def test_out_of_range_is_refused_and_the_bounds_accepted(path, spec):
 
 
 REQUIRED = [(p, s) for p, s in ALL_LEAVES if s.default is scn.REQUIRED]
-OPTIONAL = [(p, s) for p, s in ALL_LEAVES if s.default is not scn.REQUIRED]
+OPTIONAL = [(p, s) for p, s in ALL_LEAVES if s.default not in (scn.REQUIRED, scn.COMPUTED)]
+COMPUTED = [dotted(p) for p, s in ALL_LEAVES if s.default is scn.COMPUTED]
 
 
 @pytest.mark.parametrize('path,spec', REQUIRED, ids=[dotted(p) for p, _ in REQUIRED])
@@ -292,6 +295,88 @@ def test_a_scenario_that_is_not_a_mapping_is_refused():
     for data in (None, [], 'paper_spiral', 3):
         with pytest.raises(scn.ScenarioError):
             scn.validate(data, PAPER)
+
+
+# ---------------------------------------------------------------------------------------------- generated slots
+PATTERN = ('formation', 'pattern')
+PATTERN_LEAVES = [(PATTERN + (key,), spec) for key, spec in scn.PATTERN_FIELDS.items()]
+
+
+def pattern_data(**pattern):
+    """The paper scenario with its slots and start generated: formation.pattern, no offsets lists."""
+    data = base_data()
+    del data['formation']['offsets_path'], data['initial']['hand_offsets_ned']
+    data['formation']['pattern'] = {'type': 'grid', 'spacing_m': 12.0, **pattern}
+    return data
+
+
+def test_computed_fields_are_the_slot_and_start_lists():
+    assert sorted(COMPUTED) == ['formation.offsets_path', 'initial.hand_offsets_ned']
+    assert {spec.kind for _, spec in PATTERN_LEAVES} <= set(WRONG_TYPES)
+
+
+@pytest.mark.parametrize('path,spec', PATTERN_LEAVES, ids=[dotted(p) for p, _ in PATTERN_LEAVES])
+def test_a_pattern_field_of_the_wrong_type_or_range_is_refused_naming_it(path, spec):
+    for value in WRONG_TYPES[spec.kind]:
+        expect_error(with_value(pattern_data(), path, copy.deepcopy(value)), dotted(path))
+    if spec.low is not None:
+        for value in _numeric_out_of_range(spec):
+            expect_error(with_value(pattern_data(), path, value), dotted(path))
+    if spec.default is scn.REQUIRED:
+        assert 'required' in expect_error(with_value(pattern_data(), path, DELETE), dotted(path))
+    else:
+        assert scn.validate(with_value(pattern_data(), path, DELETE), PAPER).data['formation']['pattern'][path[-1]] \
+            == spec.default
+
+
+def test_an_unknown_pattern_field_is_refused_naming_it():
+    assert 'unknown field' in expect_error(pattern_data(rows=3), 'formation.pattern.rows')
+
+
+@pytest.mark.parametrize('kind,columns,count', [('grid', None, 3), ('grid', 2, 3), ('grid', 4, 17),
+                                                ('line_abreast', None, 7)])
+def test_a_pattern_gives_the_slots_and_the_start(kind, columns, count):
+    from fleet_scenario import formation
+    data = pattern_data(type=kind, **({'columns': columns} if columns else {}))
+    data['vehicles']['count'] = count
+    data['environment']['obstacles'] = []
+    data['initial']['heading_deg'] = 90.0
+    sc = scn.validate(data, PAPER)
+    slots = formation.pattern_slots(kind, count, 12.0, columns)
+    assert sc.data['formation']['offsets_path'] == slots.tolist() and sc.n == count
+    # the hand points start in their slots, the formation frame turned to the heading (east)
+    start = np.asarray(sc.data['initial']['hand_offsets_ned'])
+    np.testing.assert_allclose(start, np.column_stack((-slots[:, 1], slots[:, 0], slots[:, 2])), atol=1e-12)
+    assert scn.supervisor_parameters(sc)['formation.offsets_path'] == slots.ravel().tolist()
+
+
+def test_left_out_start_follows_explicit_slots_too():
+    data = base_data()
+    del data['initial']['hand_offsets_ned']
+    sc = scn.validate(data, PAPER)
+    assert sc.data['initial']['hand_offsets_ned'] == data['formation']['offsets_path']      # heading 0
+
+
+def test_slot_rules_with_a_pattern():
+    assert 'not both' in expect_error(with_value(pattern_data(), ('formation', 'offsets_path'),
+                                                 [[0.0, 10.0, 5.0], [0.0, -10.0, 5.0], [0.0, 0.0, -10.0]]),
+                                      'formation.pattern')
+    neither = pattern_data()
+    del neither['formation']['pattern']
+    assert 'formation.pattern' in expect_error(neither, 'formation.offsets_path')
+    assert 'd_colav_m' in expect_error(pattern_data(spacing_m=10.0), 'formation.pattern.spacing_m')
+    assert 'only a grid' in expect_error(pattern_data(type='line_abreast', columns=3),
+                                         'formation.pattern.columns')
+    # an explicit start must still have one entry per vehicle
+    expect_error(with_value(pattern_data(), ('initial', 'hand_offsets_ned'), [[0.0, 0.0, 0.0]]),
+                 'initial.hand_offsets_ned')
+
+
+def test_a_fleet_of_the_largest_count_is_valid():
+    data = pattern_data(columns=25)
+    data['vehicles']['count'] = scn.MAX_VEHICLES
+    data['environment']['obstacles'] = []
+    assert scn.validate(data, PAPER).n == scn.MAX_VEHICLES == scn.SCHEMA['vehicles']['count'].high
 
 
 # ---------------------------------------------------------------------------------------------- CLI

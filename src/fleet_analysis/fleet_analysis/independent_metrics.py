@@ -67,15 +67,12 @@ class JudgeInputs:
 
 def judge_inputs(scenario: Mapping) -> JudgeInputs:
     """From a scenario mapping (raw YAML or validated data); ValueError naming the field."""
-    from fleet_scenario import scenario as scn
+    from fleet_scenario import formation, scenario as scn
     vehicles = scenario.get('vehicles') or {}
     h = float(vehicles.get('hand_length_m', scn.SCHEMA['vehicles']['hand_length_m'].default))
     if not (math.isfinite(h) and h > 0):
         raise ValueError(f'vehicles.hand_length_m must be > 0 (got {h!r})')
-    try:
-        offsets = np.asarray(scenario['formation']['offsets_path'], dtype=float)
-    except (KeyError, TypeError, ValueError):
-        raise ValueError('formation.offsets_path: missing or not a list of 3-vectors') from None
+    offsets = formation.slots_of(scenario.get('formation'), vehicles.get('count'))
     if offsets.ndim != 2 or offsets.shape[1] != 3 or not np.all(np.isfinite(offsets)):
         raise ValueError('formation.offsets_path must be n finite 3-vectors')
     names = vehicles.get('names') or scn.default_vehicle_names(len(offsets))

@@ -11,7 +11,6 @@ from __future__ import annotations
 import contextlib
 import copy
 import dataclasses
-import itertools
 import math
 import re
 from pathlib import Path
@@ -23,10 +22,15 @@ import yaml
 from auv_fleet_sim.parameters import SIMULATOR_PARAMETERS
 from fleet_common import sources as src
 from fleet_common.parameter_spec import ParameterSpec, type_of
+from fleet_scenario import formation
 from hand_position_ctrl.parameters import CONTROLLER_PARAMETERS
 from nsb_controller.parameters import SUPERVISOR_PARAMETERS
 
 REQUIRED = object()
+#: A field left out is computed from other fields when the scenario is validated (its meaning says how).
+COMPUTED = object()
+#: The largest fleet a scenario may have (and the most controllers one process may host).
+MAX_VEHICLES = 500
 _NAME_RE = re.compile(r'^[A-Za-z][A-Za-z0-9_]*$')
 
 
@@ -67,7 +71,8 @@ class _Problems:
 
 @dataclasses.dataclass(frozen=True)
 class Field:
-    kind: str                      # float, int, bool, str, choice, vec3, vec3_list, str_list, obstacles, path
+    kind: str                      # float, int, bool, str, choice, vec3, vec3_list, str_list, obstacles, path,
+    #                                pattern
     default: Any
     meaning: str
     low: Optional[float] = None    # numeric range, inclusive
@@ -110,7 +115,7 @@ SCHEMA: Dict[str, Any] = {
     'seed': P('simulator', 'seed', 'seed of every random draw of the mission (noise, losses, Monte Carlo '
               'draws): the same scenario and seed give the same lockstep mission'),
     'vehicles': {
-        'count': Field('int', REQUIRED, 'number of vehicles n', 1, 100),
+        'count': Field('int', REQUIRED, 'number of vehicles n', 1, MAX_VEHICLES),
         'names': Field('str_list', None, 'vehicle names = topic namespaces (default auv0..auv<n-1>)',
                        nullable=True),
         'model': Field('str', '../vehicles/lauv_nominal.yaml',
@@ -121,12 +126,13 @@ SCHEMA: Dict[str, Any] = {
                        '(fin side forces in plant and controller)'),
         'hand_length_m': P('supervisor', 'hand_length_m', 'hand length h [m] of every vehicle (16)'),
         'controllers_per_process': Field('int', 1, 'hand-position controller nodes hosted per process',
-                                         1, 100),
+                                         1, MAX_VEHICLES),
     },
     'initial': {
         'barycenter_ned': Field('vec3', REQUIRED, 'initial barycenter of the hand points [m], world_ned'),
-        'hand_offsets_ned': Field('vec3_list', REQUIRED,
-                                  'initial hand positions relative to the barycenter [m], one per vehicle'),
+        'hand_offsets_ned': Field('vec3_list', COMPUTED,
+                                  'initial hand positions relative to the barycenter [m], one per vehicle; '
+                                  'left out: the formation slots turned to initial.heading_deg (level)'),
         'heading_deg': F(-180.0, 180.0, 0.0, 'initial heading of every vehicle [deg] (level attitude)'),
         'surge_mps': F(0.0, 3.0, 1.0, 'initial surge speed relative to water [m/s]'),
     },
@@ -137,8 +143,11 @@ SCHEMA: Dict[str, Any] = {
     },
     'path': Field('path', REQUIRED, "desired path: {type: spiral|straight|ellipse|helix, <parameters>}"),
     'formation': {
-        'offsets_path': Field('vec3_list', REQUIRED,
-                              'formation slots p_f,i in the formation frame [m], one per vehicle, sum zero'),
+        'offsets_path': Field('vec3_list', COMPUTED,
+                              'formation slots p_f,i in the formation frame [m], one per vehicle, sum zero; '
+                              'left out: generated from formation.pattern (give one of the two)'),
+        'pattern': Field('pattern', None, 'generated slots instead of offsets_path: {type: line_abreast|grid, '
+                         'spacing_m, columns} (fleet_scenario.formation)'),
     },
     'supervisor': {
         'rate_hz': P('supervisor', 'rate_hz', 'NSB update rate [Hz] (<= simulation.state_rate_hz)'),
@@ -185,6 +194,14 @@ SCHEMA: Dict[str, Any] = {
         'wall_timeout_s': F(1.0, 1e6, None, 'abort if the mission takes longer than this wall time '
                             '(null = 10 x duration_s + 120)', nullable=True),
     },
+}
+
+PATTERN_FIELDS = {
+    'type': Field('choice', REQUIRED, "'line_abreast' (one row across the track) or 'grid' (rows across the "
+                  'track, one behind the other)', choices=formation.PATTERN_TYPES),
+    'spacing_m': F(1e-3, 1e4, REQUIRED, 'distance between neighbouring slots [m] (more than supervisor.d_colav_m)'),
+    'columns': Field('int', None, 'grid: slots per row (default ceil(sqrt(n))); not for line_abreast',
+                     1, MAX_VEHICLES, nullable=True),
 }
 
 OBSTACLE_FIELDS = {
@@ -265,6 +282,8 @@ def _check_field(where: str, value: Any, spec: Field, problems: '_Problems') -> 
                 for k, item in enumerate(value)]
     if kind == 'path':
         return _check_path(where, value)
+    if kind == 'pattern':
+        return _check_pattern(where, value, problems)
     raise AssertionError(kind)
 
 
@@ -292,11 +311,23 @@ def _check_section(where: str, data: Any, schema: Mapping[str, Any], problems: '
             with problems.collect():
                 if spec.default is REQUIRED:
                     _fail(name, f'required field is missing ({spec.meaning})')
-                out[key] = copy.deepcopy(spec.default)
+                out[key] = None if spec.default is COMPUTED else copy.deepcopy(spec.default)
         else:
             with problems.collect():
                 out[key] = _check_field(name, data[key], spec, problems)
     return out
+
+
+def _check_pattern(where: str, value: Any, problems: '_Problems') -> Optional[Dict[str, Any]]:
+    """A formation pattern's fields; None when one of them is wrong (recorded in ``problems``)."""
+    if not isinstance(value, Mapping):
+        _fail(where, f"expected a mapping {{type: {'|'.join(formation.PATTERN_TYPES)}, spacing_m: ...}}, "
+              f'got {value!r}')
+    before = len(problems.errors)
+    pattern = _check_section(where, value, PATTERN_FIELDS, problems)
+    if len(problems.errors) == before and pattern['type'] == 'line_abreast' and pattern['columns'] is not None:
+        _fail(f'{where}.columns', 'only a grid has columns (a line abreast is one row)')
+    return pattern if len(problems.errors) == before else None
 
 
 def _check_path(where: str, value: Any) -> Dict[str, Any]:
@@ -402,12 +433,17 @@ def _check_models(vehicles: Dict[str, Any], base: Optional[Path], problems: _Pro
 
 
 def _check_counts_and_slots(checked: Dict[str, Any], n: Optional[int], problems: _Problems) -> None:
-    """One initial hand offset and one formation slot per vehicle; slots distinct, summing to zero."""
+    """One initial hand offset and one formation slot per vehicle; slots distinct, summing to zero.
+    The fields left out are computed first: the slots from formation.pattern, the initial hand
+    offsets from the slots."""
+    _slots_from_pattern(checked, n, problems)
+    _hand_offsets_from_slots(checked, problems)
     hand_offsets = checked['initial']['hand_offsets_ned']
-    if n is not None and problems.ok('initial.hand_offsets_ned') and len(hand_offsets) != n:
+    if n is not None and problems.ok('initial.hand_offsets_ned') and hand_offsets is not None and \
+            len(hand_offsets) != n:
         with problems.collect():
             _fail('initial.hand_offsets_ned', f'{len(hand_offsets)} entries for vehicles.count = {n}')
-    if not problems.ok('formation.offsets_path'):
+    if not problems.ok('formation.offsets_path') or checked['formation']['offsets_path'] is None:
         return
     offsets = np.asarray(checked['formation']['offsets_path'], dtype=float)
     with problems.collect():
@@ -416,9 +452,51 @@ def _check_counts_and_slots(checked: Dict[str, Any], n: Optional[int], problems:
         if np.linalg.norm(offsets.sum(axis=0)) > 1e-6:
             _fail('formation.offsets_path',
                   f'offsets must sum to zero (they sum to {offsets.sum(axis=0).tolist()})')
-        for i, j in itertools.combinations(range(len(offsets)), 2):
-            if np.linalg.norm(offsets[i] - offsets[j]) < 1e-9:
-                _fail('formation.offsets_path', f'slots {i} and {j} are the same point {offsets[i].tolist()}')
+        same = _first_close_pair(offsets, 1e-9)
+        if same is not None:
+            i, j = same
+            _fail('formation.offsets_path', f'slots {i} and {j} are the same point {offsets[i].tolist()}')
+
+
+def _first_close_pair(points: np.ndarray, tolerance: float) -> Optional[Tuple[int, int]]:
+    """The first pair (i < j, in row order) of points closer than ``tolerance``, or None."""
+    if len(points) < 2:
+        return None
+    ii, jj = np.triu_indices(len(points), 1)
+    close = np.flatnonzero(np.linalg.norm(points[ii] - points[jj], axis=1) < tolerance)
+    return (int(ii[close[0]]), int(jj[close[0]])) if close.size else None
+
+
+def _slots_from_pattern(checked: Dict[str, Any], n: Optional[int], problems: _Problems) -> None:
+    """formation.offsets_path from formation.pattern (fleet_scenario.formation) when it is given
+    instead; exactly one of the two, and pattern slots farther apart than d_COLAV."""
+    section = checked['formation']
+    if not problems.ok('formation.offsets_path', 'formation.pattern'):
+        return
+    pattern = section['pattern']
+    with problems.collect():
+        if section['offsets_path'] is not None and pattern is not None:
+            _fail('formation.pattern', 'give formation.offsets_path or formation.pattern, not both')
+        if section['offsets_path'] is None and pattern is None:
+            _fail('formation.offsets_path', 'required field is missing (the formation slots, one per vehicle); '
+                  'or give formation.pattern instead')
+        if pattern is None or n is None:
+            return
+        d_colav = checked['supervisor']['d_colav_m']
+        if problems.ok('supervisor.d_colav_m') and pattern['spacing_m'] <= d_colav:
+            _fail('formation.pattern.spacing_m', f'{pattern["spacing_m"]:g} m is not more than supervisor.d_colav_m '
+                  f'= {d_colav:g} m: neighbouring slots would be closer than COLAV keeps two vehicles')
+        section['offsets_path'] = formation.pattern_slots(pattern['type'], n, pattern['spacing_m'],
+                                                          pattern['columns']).tolist()
+
+
+def _hand_offsets_from_slots(checked: Dict[str, Any], problems: _Problems) -> None:
+    """initial.hand_offsets_ned left out: the formation slots turned to the initial heading."""
+    initial, slots = checked['initial'], checked['formation']['offsets_path']
+    if initial['hand_offsets_ned'] is not None or slots is None or \
+            not problems.ok('initial.hand_offsets_ned', 'initial.heading_deg', 'formation'):
+        return
+    initial['hand_offsets_ned'] = formation.hand_offsets_at_heading(slots, initial['heading_deg']).tolist()
 
 
 def _check_obstacle_rules(obstacles: List[Dict[str, Any]], problems: _Problems) -> None:
@@ -455,22 +533,24 @@ def _check_rates(checked: Dict[str, Any], problems: _Problems) -> None:
 
 def _check_start(scenario: 'Scenario', problems: _Problems) -> None:
     """No vehicle starts inside an obstacle or on top of another vehicle."""
-    names, n = scenario.vehicle_names, scenario.n
+    names = scenario.vehicle_names
     hands = scenario.initial_hand_positions()
     bodies = scenario.initial_body_positions()
     for k, obstacle in enumerate(scenario.data['environment']['obstacles']):
-        center = np.asarray(obstacle['position_ned'][:2])
+        center, radius = np.asarray(obstacle['position_ned'][:2]), obstacle['radius_m']
+        inside_hand = np.linalg.norm(hands[:, :2] - center, axis=1) < radius
+        inside = np.flatnonzero(inside_hand | (np.linalg.norm(bodies[:, :2] - center, axis=1) < radius))
+        if inside.size:
+            i = int(inside[0])
+            label, point = ('hand', hands[i]) if inside_hand[i] else ('body', bodies[i])
+            with problems.collect():
+                _fail(f'environment.obstacles[{k}]',
+                      f'obstacle {obstacle["id"]!r} overlaps the start of {names[i]} ({label} '
+                      f'point {point.round(2).tolist()} is inside radius {radius:g} m)')
+    same = _first_close_pair(hands, 1e-3)
+    if same is not None:
         with problems.collect():
-            for i in range(n):
-                for label, point in (('hand', hands[i]), ('body', bodies[i])):
-                    if np.linalg.norm(point[:2] - center) < obstacle['radius_m']:
-                        _fail(f'environment.obstacles[{k}]',
-                              f'obstacle {obstacle["id"]!r} overlaps the start of {names[i]} ({label} '
-                              f'point {point.round(2).tolist()} is inside radius {obstacle["radius_m"]:g} m)')
-    with problems.collect():
-        for i, j in itertools.combinations(range(n), 2):
-            if np.linalg.norm(hands[i] - hands[j]) < 1e-3:
-                _fail('initial.hand_offsets_ned', f'{names[i]} and {names[j]} start at the same point')
+            _fail('initial.hand_offsets_ned', f'{names[same[0]]} and {names[same[1]]} start at the same point')
 
 
 def validate(data: Any, source: Optional[Path] = None) -> Scenario:
@@ -706,10 +786,12 @@ def describe_schema() -> str:
                 kind += f' in [{spec.low:g}, {spec.high:g}]'
             if spec.choices:
                 kind += f' one of {list(spec.choices)}'
-            default = 'required' if spec.default is REQUIRED else f'default {spec.default!r}'
+            default = 'required' if spec.default is REQUIRED else \
+                'computed when left out' if spec.default is COMPUTED else f'default {spec.default!r}'
             lines.append(f'{name:48s} {kind}; {default}. {spec.meaning}')
     walk('', SCHEMA)
     walk('environment.obstacles[k].', OBSTACLE_FIELDS)
+    walk('formation.pattern.', PATTERN_FIELDS)
     lines += _describe_path_types()
     return '\n'.join(lines)
 

@@ -119,6 +119,7 @@ MAPPING = {
 NOT_NODE_PARAMETERS = {
     'name': 'output folder and report', 'description': 'free text',
     'vehicles.count': 'via vehicles.names', 'vehicles.controllers_per_process': 'fleet_mission run',
+    'formation.pattern': 'expanded into formation.offsets_path (test_scenario_schema.py)',
     'mission.end_xi': 'fleet_mission run', 'mission.record': 'fleet_mission run',
     'mission.wall_timeout_s': 'fleet_mission run',
 }
