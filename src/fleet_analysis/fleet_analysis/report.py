@@ -543,6 +543,34 @@ def pair_distances(data: MissionData, use_hand: bool = True
     return result
 
 
+def closest_pair_series(data: MissionData, use_hand: bool = True, chunk: int = 32
+                        ) -> Tuple[np.ndarray, np.ndarray]:
+    """(t, d): the smallest distance between two vehicles at each stamp of any vehicle (every
+    vehicle aligned to it, as pair_distances aligns a pair), for fleets too large to draw each pair;
+    stamps with fewer than two vehicles are left out. Stamps are taken ``chunk`` at a time."""
+    series = [(v.hand_t, v.hand_position) if use_hand else (v.t, v.position)
+              for v in (data.vehicle[name] for name in data.vehicles)]
+    series = [(t, p) for t, p in series if len(t)]
+    if len(series) < 2:
+        return np.zeros(0), np.zeros(0)
+    t_ref = np.unique(np.concatenate([t for t, _ in series]))
+    points = np.full((len(t_ref), len(series), 3), np.nan)
+    for k, (t, p) in enumerate(series):
+        at, valid = align(t_ref, t, p)
+        points[valid, k] = at[valid]
+    ii, jj = np.triu_indices(len(series), 1)
+    closest = np.full(len(t_ref), np.nan)
+    for start in range(0, len(t_ref), chunk):
+        block = points[start:start + chunk]
+        diff = block[:, ii] - block[:, jj]
+        d = np.sqrt(np.einsum('tpk,tpk->tp', diff, diff))
+        known = np.isfinite(d)
+        low = np.min(np.where(known, d, np.inf), axis=1)
+        closest[start:start + chunk] = np.where(known.any(axis=1), low, np.nan)
+    keep = np.isfinite(closest)
+    return t_ref[keep], closest[keep]
+
+
 def obstacle_clearances(data: MissionData, use_hand: bool
                         ) -> Dict[Tuple[str, str], Tuple[np.ndarray, np.ndarray]]:
     """{(vehicle, obstacle): (t, clearance)}: horizontal distance to the axis minus the radius."""
@@ -860,6 +888,10 @@ ERROR_FLOOR_M = 1e-4
 COINCIDE_SHARE = 0.002
 #: Line style of the k-th curve of a panel (a curve partly on top of another still shows both).
 LINE_STYLES = ('-', '--', '-.', ':', (0, (8, 2, 1, 2, 1, 2)))
+#: More vehicles than this: one legend entry for the fleet instead of one per vehicle (a legend of
+#: hundreds of names covers the panel), no formation polygon, and the inter-vehicle panel draws the
+#: closest pair at each stamp instead of all n (n - 1) / 2 pairs.
+LEGEND_MAX_VEHICLES = 10
 
 
 def _figure(width, height):
@@ -970,14 +1002,17 @@ def _draw_paths(ax, data: MissionData, colors, extent) -> bool:
         drawn = True
     if st is not None:
         ax.plot(st.barycenter[:, 1], st.barycenter[:, 0], ':', color='0.4', lw=1.0, label='barycenter p_b')
+    many, labelled = len(data.vehicles) > LEGEND_MAX_VEHICLES, False
     for color, name in zip(colors, data.vehicles):
         t, p, kind = data.vehicle[name].trajectory()
         if not len(t):
             continue
         extent.append(p[:, :2])
-        ax.plot(p[:, 1], p[:, 0], '-', color=color, lw=1.5, label=f'{name} ({kind})')
-        ax.plot(p[0, 1], p[0, 0], 'o', color=color, ms=5, mfc='white')
-        drawn = True
+        label = f'{name} ({kind})' if not many else \
+            '_nolegend_' if labelled else f'{len(data.vehicles)} vehicles ({kind}), one line each'
+        ax.plot(p[:, 1], p[:, 0], '-', color=color, lw=0.8 if many else 1.5, label=label)
+        ax.plot(p[0, 1], p[0, 0], 'o', color=color, ms=3 if many else 5, mfc='white')
+        drawn = labelled = True
     return drawn
 
 
@@ -997,7 +1032,7 @@ def _draw_formation_markers(ax, data: MissionData, colors, marker_times) -> list
             points.append(at)
             ax.plot(at[1], at[0], marker, color=color, ms=6.5 if marker == 'D' else 6, mec='k', mew=0.6,
                     zorder=4)
-        if len(points) >= 2:
+        if 2 <= len(points) <= LEGEND_MAX_VEHICLES:      # a large fleet's polygon is a scribble
             poly = np.array(points + [points[0]])
             ax.plot(poly[:, 1], poly[:, 0], '-', color='0.55', lw=0.7, zorder=3)
         if points:
@@ -1141,7 +1176,7 @@ def _draw_depth(ax, data: MissionData, colors) -> None:
         t, p, kind = data.vehicle[name].trajectory()
         if len(t):
             curves.append((name, t, p[:, 2], color))
-    _plot_curves(ax, curves, lw=1.3)
+    _plot_vehicle_curves(ax, curves, lw=1.3)
     if st is not None:
         ax.plot(st.t, st.path_point[:, 2], 'k--', lw=1.0, label='desired path point p_p')
     ax.invert_yaxis()
@@ -1182,6 +1217,16 @@ def _plot_curves(ax, curves, floor: Optional[float] = None, lw=1.1) -> None:
         label = labels[0] if len(labels) == 1 else ' = '.join(labels) + ' (overlapping)'
         ax.plot(t, y if floor is None else np.maximum(y, floor), color=color, lw=lw, label=label,
                 ls=styles[labels[0]])
+
+
+def _plot_vehicle_curves(ax, curves, lw=1.1) -> None:
+    """One (label, t, y, color) curve per vehicle: as _plot_curves for a small fleet; for a large
+    one every curve thinner and unlabelled, and one legend entry for all of them."""
+    if len(curves) <= LEGEND_MAX_VEHICLES:
+        _plot_curves(ax, curves, lw=lw)
+        return
+    for k, (_, t, y, color) in enumerate(curves):
+        ax.plot(t, y, color=color, lw=0.6 * lw, label='_nolegend_' if k else f'{len(curves)} vehicles, one line each')
 
 
 def _coincident_transformed(curves, tolerance: float, floor: Optional[float]) -> list:
@@ -1268,25 +1313,29 @@ def _rate_panels(axes, data: MissionData, colors) -> None:
     for i, (ax, comp, what) in enumerate(zip(axes, 'pqr', ('roll', 'pitch', 'yaw'))):
         curves = [(name, data.vehicle[name].t, data.vehicle[name].angular_rate[:, i], color)
                   for color, name in zip(colors, data.vehicles) if len(data.vehicle[name].t)]
-        _plot_curves(ax, curves)
+        _plot_vehicle_curves(ax, curves)
         ax.set_ylabel(f'{comp} [rad/s]')
         ax.set_title(f'({"abc"[i]}) {what} rate {comp}', fontsize=10, loc='left')
         if curves:
-            ax.legend(fontsize=7, ncol=min(5, len(curves)), loc='upper right')
+            ax.legend(fontsize=7, ncol=min(5, len(ax.get_legend_handles_labels()[0])), loc='upper right')
         else:
             _no_data(ax)
 
 
 def _distance_panel(ax, data: MissionData, d_colav_m: Optional[float]) -> None:
-    pairs = pair_distances(data, use_hand=True)
-    colors = _colors(len(pairs))
-    _plot_curves(ax, [(f'{a} - {b}', t, d, color) for ((a, b), (t, d)), color in zip(pairs.items(), colors)],
-                 lw=1.2)
+    if len(data.vehicles) > LEGEND_MAX_VEHICLES:
+        t, d = closest_pair_series(data, use_hand=True)
+        count = len(data.vehicles) * (len(data.vehicles) - 1) // 2
+        curves = [(f'closest pair at each stamp (of {count} pairs)', t, d, 'tab:blue')] if len(t) else []
+    else:
+        pairs = pair_distances(data, use_hand=True)
+        curves = [(f'{a} - {b}', t, d, color) for ((a, b), (t, d)), color in zip(pairs.items(), _colors(len(pairs)))]
+    _plot_curves(ax, curves, lw=1.2)
     if d_colav_m is not None:
         ax.axhline(d_colav_m, color='tab:red', ls='--', lw=1.0, label=f'd_COLAV = {d_colav_m:g} m')
-    if pairs or d_colav_m is not None:
-        ax.legend(fontsize=8, loc='upper right', ncol=1 if len(pairs) <= 4 else 2)
-    if not pairs:
+    if curves or d_colav_m is not None:
+        ax.legend(fontsize=8, loc='upper right', ncol=1 if len(curves) <= 4 else 2)
+    if not curves:
         _no_data(ax)
     ax.set_ylabel('distance [m]')
     ax.set_title('(e) inter-vehicle distances (hand points)', fontsize=10, loc='left')

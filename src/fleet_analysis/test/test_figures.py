@@ -186,3 +186,58 @@ def test_every_panel_is_described_next_to_the_png(tmp_path):
     report.plot_trajectories(data, tmp_path / 'trajectories.png')
     traj = json.loads((tmp_path / 'trajectories.figure.json').read_text())
     assert traj['title'] == 'Trajectories - made_up' and len(traj['panels']) == 2
+
+
+# ---------------------------------------------------------------------------------------------- a large fleet
+def large_fleet(n=60, duration_s=20.0):
+    """n vehicles in a row 15 m apart sailing north; vehicles 7 and 8 close to 4 m at t = 10 s."""
+    t = np.arange(0.0, duration_s + 1e-9, DT)
+    names = [f'auv{k}' for k in range(n)]
+    vehicles = {}
+    for k, name in enumerate(names):
+        p = np.stack([t, np.full(len(t), 15.0 * k), np.full(len(t), 20.0)], axis=1)
+        if k == 8:
+            p[:, 1] -= 11.0 * np.exp(-((t - 10.0) / 2.0) ** 2)
+        vehicles[name] = vehicle(name, t, p, rates=np.full((len(t), 3), 0.01 * k))
+    barycenter = np.mean([v.position for v in vehicles.values()], axis=0)
+    data = MissionData(
+        bag_dir=Path('/nonexistent'), vehicles=names, vehicle=vehicles,
+        status=status(t, np.full(len(t), 0.1), np.full(len(t), 0.5), barycenter), obstacles={}, path=None,
+        message_counts={}, topic_types={}, log_span_ns=(0, int(duration_s * 1e8)),
+        state_log_span_ns=(0, int(duration_s * 1e8)), sim_span_s=(0.0, float(t[-1])),
+        custom_data={'scenario': 'made_up'}, storage='mcap')
+    data.status.vehicle_names[:] = names
+    return data
+
+
+def test_the_closest_pair_series_is_the_minimum_over_every_pair():
+    data = large_fleet()
+    t, d = report.closest_pair_series(data, chunk=7)          # chunks that do not divide the stamps
+    pairs = report.pair_distances(data)
+    expected = np.min(np.stack([pairs[key][1] for key in pairs]), axis=0)
+    assert np.array_equal(t, data.vehicle['auv0'].t)
+    np.testing.assert_allclose(d, expected, rtol=1e-12)
+    assert d.min() == pytest.approx(4.0, abs=1e-9) and t[np.argmin(d)] == 10.0
+    one = large_fleet(n=1)
+    assert [len(a) for a in report.closest_pair_series(one)] == [0, 0]
+
+
+def legend_texts(ax):
+    legend = ax.get_legend()
+    return [] if legend is None else [t.get_text() for t in legend.get_texts()]
+
+
+def test_a_large_fleet_has_one_legend_entry_for_its_vehicles_and_its_closest_pair():
+    data = large_fleet()
+    assert len(data.vehicles) > report.LEGEND_MAX_VEHICLES
+    trajectories = report.draw_trajectories(data)
+    assert sum('vehicles' in text for text in legend_texts(main_axes(trajectories))) == 1
+    assert len(legend_texts(main_axes(trajectories))) <= 5
+    assert len(main_axes(trajectories).get_lines()) >= 2 * len(data.vehicles)    # still every trajectory
+    series = report.draw_timeseries(data, d_colav_m=10.0)
+    for ax in series.axes[:3]:                                                    # the rate panels
+        assert legend_texts(ax) == ['60 vehicles, one line each'] and len(ax.get_lines()) == 60
+    distances = series.axes[4]
+    assert legend_texts(distances) == ['closest pair at each stamp (of 1770 pairs)', 'd_COLAV = 10 m']
+    closest = distances.get_lines()[0].get_ydata()
+    assert min(closest) == pytest.approx(4.0, abs=1e-9)
