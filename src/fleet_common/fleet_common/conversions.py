@@ -284,6 +284,45 @@ def static_transforms(t_ns: int, vehicles: Sequence[str]):
 
 
 # ------------------------------------------------------------------ markers
+_XYZ, _QXYZ, _RGBA = np.arange(3), np.arange(3, 6), np.arange(4)
+
+
+def _marker_size(array_type, marker, phase: int) -> int:
+    """Bytes of ``marker`` in a serialized array when it starts at CDR offset ``phase`` (mod 8: 0
+    or 4; its doubles are aligned to 8, so the padding inside depends on it). Each size costs
+    one or two serializations of about one marker: linear in the array, where serializing every
+    prefix of it would be quadratic (minutes for the markers of 200 vehicles)."""
+    empty = len(serialize_message(array_type()))            # the first marker is at CDR offset 4
+    if phase == 4:
+        return len(serialize_message(array_type(markers=[marker]))) - empty
+    filler, next_start = _filler(array_type, type(marker))
+    return len(serialize_message(array_type(markers=[filler, marker]))) - next_start
+
+
+_FILLERS: dict = {}
+
+
+def _aligned4(end: int) -> int:
+    """Where an int32 after ``end`` starts (CDR offsets exclude the 4-byte encapsulation)."""
+    return end + (-(end - 4)) % 4
+
+
+def _filler(array_type, marker_type):
+    """(marker, where the next one starts) for a first marker after which the second starts at CDR
+    offset 0 mod 8 (its text sized so)."""
+    key = (array_type, marker_type)
+    if key not in _FILLERS:
+        for length in range(16):
+            candidate = marker_type(text='x' * length)
+            next_start = _aligned4(len(serialize_message(array_type(markers=[candidate]))))
+            if (next_start - 4) % 8 == 0:
+                _FILLERS[key] = (candidate, next_start)
+                break
+        else:
+            raise ValueError('no marker makes the next one start 8-aligned: Marker layout not as expected')
+    return _FILLERS[key]
+
+
 class MarkerArrayBytes:
     """A visualization_msgs/MarkerArray serialized once, then only moved: stamps, poses, scales,
     colours and the points of markers whose point count stays the same are written into the
@@ -301,12 +340,22 @@ class MarkerArrayBytes:
         if bytes(self._buffer[:2]) != b'\x00\x01':
             raise ValueError('expected little-endian plain CDR from rclpy')
         self._fields = []
-        for k, marker in enumerate(markers):
-            # A marker starts where the array of the markers before it ends, aligned for its int32.
-            end = len(serialize_message(type(msg)(markers=markers[:k])))
-            start = end + (-(end - 4)) % 4
+        end = len(serialize_message(type(msg)()))          # encapsulation and the array's length
+        for marker in markers:
+            # A marker starts where the one before it ends, aligned for its int32 (CDR aligns
+            # relative to the data after the 4-byte encapsulation header).
+            start = _aligned4(end)
             self._fields.append(self._offsets(start, len(marker.points)))
+            end = start + _marker_size(type(msg), marker, (start - 4) % 8)
+        if end != len(self._buffer):
+            raise ValueError('Marker layout not as expected (array size)')
         self.n_markers = len(markers)
+        # Views of the whole buffer, by the alignment CDR gives doubles, floats and stamps.
+        self._f8 = np.frombuffer(self._buffer, dtype='<f8', offset=4, count=(len(self._buffer) - 4) // 8)
+        self._f4 = np.frombuffer(self._buffer, dtype='<f4', offset=4, count=(len(self._buffer) - 4) // 4)
+        self._i4 = self._f4.view('<i4')
+        self._u4 = self._f4.view('<u4')
+        self._stamps = np.array([(f['stamp'] - 4) // 4 for f in self._fields], dtype=np.intp)
 
     def _offsets(self, start: int, n_points: int) -> dict:
         buf = self._buffer
@@ -330,9 +379,33 @@ class MarkerArrayBytes:
 
     def set_stamp(self, t_ns: int) -> None:
         """Every marker's header stamp."""
-        stamp = struct.pack('<iI', *divmod(int(t_ns), 1_000_000_000))
-        for fields in self._fields:
-            self._buffer[fields['stamp']:fields['stamp'] + 8] = stamp
+        sec, nanosec = divmod(int(t_ns), 1_000_000_000)
+        self._i4[self._stamps] = sec
+        self._u4[self._stamps + 1] = nanosec
+
+    def index(self, field: str, ks) -> np.ndarray:
+        """The buffer positions (in doubles for pose, scale and points, in floats for color) of a
+        field of the markers ``ks``, for the set_*s methods (compute once, use at every publish)."""
+        size = 4 if field == 'color' else 8
+        return np.array([(self._fields[k][field] - 4) // size for k in ks], dtype=np.intp)
+
+    def set_poses(self, pose_index: np.ndarray, positions, q_wxyz=None) -> None:
+        """set_pose for many markers at once: positions (k, 3), q_wxyz (k, 4) or None."""
+        self._f8[pose_index[:, None] + _XYZ] = positions
+        if q_wxyz is not None:
+            q = np.asarray(q_wxyz, dtype=float)
+            self._f8[pose_index[:, None] + _QXYZ] = q[:, 1:]
+            self._f8[pose_index + 6] = q[:, 0]
+
+    def set_colors(self, color_index: np.ndarray, rgba) -> None:
+        """set_color for many markers at once: rgba (k, 4) (or one for all)."""
+        self._f4[color_index[:, None] + _RGBA] = np.asarray(rgba, dtype='<f4')
+
+    def set_points_of(self, points_index: np.ndarray, points) -> None:
+        """set_points for many markers with the same number of points: points (k, n_points, 3)."""
+        points = np.asarray(points, dtype=float)
+        k, count = points.shape[:2]
+        self._f8[points_index[:, None] + np.arange(3 * count)] = points.reshape(k, 3 * count)
 
     def set_pose(self, k: int, position, q_wxyz=None) -> None:
         pose = self._doubles(self._fields[k]['pose'], 7)

@@ -230,3 +230,55 @@ def test_marker_array_bytes_move_exactly_what_rclpy_would_serialize():
     assert deserialize_message(moved.data, MarkerArray) == MarkerArray(markers=markers)
     with pytest.raises(ValueError):
         moved.set_points(1, np.zeros((3, 3)))       # a marker keeps its number of points
+
+
+def varied_markers(count=40):
+    """Markers whose strings and point counts put the next one at every CDR alignment."""
+    from geometry_msgs.msg import Point
+    from visualization_msgs.msg import Marker
+    markers = []
+    for k in range(count):
+        m = Marker()
+        m.header.frame_id, m.ns, m.text = 'f' * (k % 9), 'n' * (k % 5), 't' * (k % 7)
+        m.id, m.type = k, Marker.LINE_LIST if k % 3 else Marker.SPHERE
+        m.points = [Point(x=float(i)) for i in range(k % 4)]
+        markers.append(m)
+    return markers
+
+
+def test_marker_offsets_are_those_of_every_prefix_serialized():
+    """The offsets come from each marker's size (one or two small serializations); they must be
+    where serializing every prefix of the array puts each marker."""
+    from visualization_msgs.msg import MarkerArray
+    markers = varied_markers()
+    moved = cv.MarkerArrayBytes(MarkerArray(markers=markers))
+    for k, fields in enumerate(moved._fields):
+        end = len(serialize_message(MarkerArray(markers=markers[:k])))
+        assert fields['stamp'] == end + (-(end - 4)) % 4, k
+    assert {(f['pose'] - 4) % 8 for f in moved._fields} == {0}
+    assert {(f['stamp'] - 4) % 8 for f in moved._fields} == {0, 4}     # both alignments met
+
+
+def test_the_bulk_setters_write_what_the_one_by_one_setters_write():
+    """Every marker moved by both; the results are the same message, moved (not as built)."""
+    from visualization_msgs.msg import MarkerArray
+    markers = varied_markers()
+    one, bulk = (cv.MarkerArrayBytes(MarkerArray(markers=markers)) for _ in range(2))
+    ks = [k for k, m in enumerate(markers) if len(m.points) == 2]
+    positions, q = RNG.normal(size=(len(markers), 3)), np.array([unit_quaternion() for _ in markers])
+    rgba, points = RNG.random((len(markers), 4)), RNG.normal(size=(len(ks), 2, 3))
+    for k in range(len(markers)):
+        one.set_pose(k, positions[k], q[k])
+        one.set_color(k, rgba[k])
+    for k, p in zip(ks, points):
+        one.set_points(k, p)
+    one.set_stamp(7_000_000_123)
+    every = range(len(markers))
+    bulk.set_poses(bulk.index('pose', every), positions, q)
+    bulk.set_colors(bulk.index('color', every), rgba)
+    bulk.set_points_of(bulk.index('points', ks), points)
+    bulk.set_stamp(7_000_000_123)
+    # (not the bytes: rclpy leaves the padding of each serialization uninitialized)
+    assert deserialize_message(one.data, MarkerArray) == deserialize_message(bulk.data, MarkerArray)
+    assert deserialize_message(bulk.data, MarkerArray) != MarkerArray(markers=markers)
+    assert deserialize_message(bulk.data, MarkerArray).markers[5].header.stamp.nanosec == 123

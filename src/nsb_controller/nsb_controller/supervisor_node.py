@@ -50,6 +50,7 @@ from fleet_common.qos import COMMAND_PUB_QOS, LATCHED_QOS, PUBLISHER_DEPTH, STAT
 from fleet_common.units import NS_PER_S
 from fleet_msgs.msg import FleetStatus, ObstacleTrackArray
 
+from . import tasks
 from .tracks import TrackHistory
 from .nsb import NsbSupervisor, supervisor_update_due, supervisor_update_intervals
 from .parameters import SUPERVISOR_PARAMETERS, mission_config_from_parameters, path_parameter_specs, validate_parameter
@@ -65,6 +66,10 @@ NAME_OFFSET_NED = np.array([0.0, 0.0, -1.5])    # the name 1.5 m above the vehic
 VELOCITY_ARROW_S = 5.0                          # the arrow ends where the hand point is in 5 s
 OBSTACLE_HEIGHT_M = 60.0
 PATH_MARKER_POINTS = 200
+#: The COLAV pairs marker has a segment per pair up to this many per vehicle, the active pairs
+#: first when the fleet has more pairs (vehicles kept d_COLAV apart have at most 12 neighbours that
+#: close, 6 pairs each): a marker of all n (n - 1) / 2 pairs would be ~1 MB at 200 vehicles.
+PAIR_SEGMENTS_PER_VEHICLE = 6
 
 
 class NsbSupervisorNode(Node):
@@ -374,13 +379,7 @@ class NsbSupervisorNode(Node):
         per_vehicle = np.linalg.norm(self.p_ned - out.desired_positions_ned, axis=1)
         msg.formation_error_per_vehicle_m = [float(e) if a else math.nan
                                              for e, a in zip(per_vehicle, out.active_mask)]
-        active = np.flatnonzero(out.active_mask)
-        if len(active) > 1:
-            diff = self.p_ned[active][:, None, :] - self.p_ned[active][None, :, :]
-            dist = np.linalg.norm(diff, axis=2)
-            msg.min_inter_vehicle_distance_m = float(np.min(dist[np.triu_indices(len(active), 1)]))
-        else:
-            msg.min_inter_vehicle_distance_m = math.inf
+        msg.min_inter_vehicle_distance_m = tasks.min_pair_distance(self.p_ned[out.active_mask])
         msg.d_colav_m = float(self.core.config.d_colav)
         pairs = np.asarray(out.colav_pairs, dtype=int).reshape(-1, 2)
         msg.colav_pair_first = [int(i) for i in pairs[:, 0]]
@@ -422,7 +421,7 @@ class NsbSupervisorNode(Node):
         """Every marker, typed, once per set of obstacles; afterwards only their bytes are moved
         (MarkerArrayBytes): vehicles as hull parts, name, hand point and velocity, formation slot;
         obstacles and avoidance radii; COLAV pairs (one segment per pair, zero length when
-        inactive); the path."""
+        inactive; at most PAIR_SEGMENTS_PER_VEHICLE per vehicle); the path."""
         markers, self._marker_at = [], {}
 
         def add(key, marker):
@@ -444,10 +443,12 @@ class NsbSupervisorNode(Node):
         for k in range(n_obstacles):
             add(('obstacle', k), self._marker('obstacles', k, Marker.CYLINDER, (0.6, 0.2, 0.2, 0.9)))
             add(('avoidance', k), self._marker('avoidance_radius', k, Marker.CYLINDER, (1.0, 0.0, 0.0, 0.25)))
-        self._pairs = [(a, b) for a in range(self.n) for b in range(a + 1, self.n)]
-        if self._pairs:
+        pairs_total = self.n * (self.n - 1) // 2
+        self._pair_segments = min(pairs_total, PAIR_SEGMENTS_PER_VEHICLE * self.n)
+        self._every_pair = self._pair_segments == pairs_total   # segment k is pair k (np.triu_indices order)
+        if self._pair_segments:
             pairs = self._marker('colav_pairs', 0, Marker.LINE_LIST, (1.0, 0.1, 0.1, 1.0), (0.15, 0, 0))
-            pairs.points = [Point() for _ in range(2 * len(self._pairs))]
+            pairs.points = [Point() for _ in range(2 * self._pair_segments)]
             add(('pairs', 0), pairs)
         path = self._marker('path', 0, Marker.LINE_STRIP, (0.3, 0.6, 1.0, 0.8), (0.1, 0, 0))
         lo, hi = self.core.config.path.xi_search_interval
@@ -456,40 +457,57 @@ class NsbSupervisorNode(Node):
         add(('path', 0), path)
         self._markers = cv.MarkerArrayBytes(MarkerArray(markers=markers))
         self._marker_obstacles = n_obstacles
+        moved = [(part.name, 'pose') for part in HULL_PARTS] + [
+            ('hull', 'color'), ('name', 'pose'), ('hand', 'pose'), ('velocity', 'points'), ('slot', 'pose'),
+            ('slot', 'color')]
+        # (marker key, field) -> where that field is in the bytes, for every vehicle (MarkerArrayBytes.index)
+        self._marker_index = {(key, field): self._markers.index(field, [self._marker_at[key, i] for i in range(self.n)])
+                              for key, field in moved}
 
     def _publish_markers(self, t_ns: int):
         """Move the markers to the latest states and publish their bytes."""
         _, rows = self.tracks.at(t_ns)
         if self._markers is None or self._marker_obstacles != len(rows):
             self._build_markers(len(rows))
-        mb, at, out = self._markers, self._marker_at, self.last_output
+        mb, at, index, out = self._markers, self._marker_at, self._marker_index, self.last_output
         mb.set_stamp(t_ns)
         # Each hull part at the vehicle's pose: p = eta + R(q) offset, q_part_ned = q (x) q_part_body.
         R = rotation_matrices(self.q_ned_body)
         for part in HULL_PARTS:
-            positions = self.eta_ned + R @ part.offset_body
-            orientations = quat_multiply(self.q_ned_body, np.tile(part.q_body, (self.n, 1)))
-            for i in range(self.n):
-                mb.set_pose(at[part.name, i], positions[i], orientations[i])
-        for i in range(self.n):
-            mb.set_color(at['hull', i], STALE_RGBA if self.stale[i] else PART_COLORS['hull'])
-            mb.set_pose(at['name', i], self.eta_ned[i] + NAME_OFFSET_NED)
-            mb.set_pose(at['hand', i], self.p_ned[i])
-            mb.set_points(at['velocity', i], (self.p_ned[i], self.p_ned[i] + VELOCITY_ARROW_S * self.v_ned[i]))
-            slot_visible = out is not None and out.active_mask[i]
-            mb.set_pose(at['slot', i], out.desired_positions_ned[i] if slot_visible else self.p_ned[i])
-            mb.set_color(at['slot', i], SLOT_RGBA if slot_visible else (0.0, 0.0, 0.0, 0.0))
+            mb.set_poses(index[part.name, 'pose'], self.eta_ned + R @ part.offset_body,
+                         quat_multiply(self.q_ned_body, np.tile(part.q_body, (self.n, 1))))
+        mb.set_colors(index['hull', 'color'], np.where(self.stale[:, None], STALE_RGBA, PART_COLORS['hull']))
+        mb.set_poses(index['name', 'pose'], self.eta_ned + NAME_OFFSET_NED)
+        mb.set_poses(index['hand', 'pose'], self.p_ned)
+        arrows = np.stack((self.p_ned, self.p_ned + VELOCITY_ARROW_S * self.v_ned), axis=1)
+        mb.set_points_of(index['velocity', 'points'], arrows)
+        visible = (out.active_mask if out is not None else np.zeros(self.n, bool))[:, None]
+        slots = np.where(visible, out.desired_positions_ned, self.p_ned) if out is not None else self.p_ned
+        mb.set_poses(index['slot', 'pose'], slots)
+        mb.set_colors(index['slot', 'color'], np.where(visible, SLOT_RGBA, (0.0, 0.0, 0.0, 0.0)))
         for k, row in enumerate(rows):
             for key, radius, height in (('obstacle', row[6], OBSTACLE_HEIGHT_M), ('avoidance', row[7], 1.0)):
                 mb.set_pose(at[key, k], row[:3])
                 mb.set_scale(at[key, k], (2.0 * radius, 2.0 * radius, height))
-        if self._pairs:
-            active = set() if out is None else {tuple(sorted(p))
-                                                for p in np.asarray(out.colav_pairs, int).reshape(-1, 2)}
-            ends = np.array([(self.p_ned[a], self.p_ned[b] if (a, b) in active else self.p_ned[a])
-                             for a, b in self._pairs])
-            mb.set_points(at['pairs', 0], ends.reshape(-1, 3))
+        if self._pair_segments:
+            mb.set_points(at['pairs', 0], self._pair_segment_ends(out).reshape(-1, 3))
         self.markers_pub.publish(mb.data)
+
+    def _pair_segment_ends(self, out) -> np.ndarray:
+        """(segments, 2, 3): an active COLAV pair's hand points, a zero-length segment otherwise."""
+        pairs = np.sort(np.asarray(out.colav_pairs, int).reshape(-1, 2), axis=1) if out is not None \
+            else np.zeros((0, 2), int)
+        if self._every_pair:                      # segment k: the k-th pair a < b, at p_a when inactive
+            a, b = np.triu_indices(self.n, 1)
+            ends = np.stack((self.p_ned[a], self.p_ned[a]), axis=1)
+            i, j = pairs[:, 0], pairs[:, 1]
+            k = i * self.n - i * (i + 1) // 2 + (j - i - 1)
+            ends[k, 1] = self.p_ned[j]
+            return ends
+        shown = pairs[:self._pair_segments]       # the active pairs first, the rest at the first hand point
+        ends = np.broadcast_to(self.p_ned[0], (self._pair_segments, 2, 3)).copy()
+        ends[:len(shown), 0], ends[:len(shown), 1] = self.p_ned[shown[:, 0]], self.p_ned[shown[:, 1]]
+        return ends
 
     def _publish_diagnostics(self, t_ns: int):
         stale_names = [name for name, s in zip(self.names, self.stale) if s]

@@ -170,12 +170,7 @@ def _candidate_pairs(p_ned: np.ndarray, d_colav: float) -> tuple[np.ndarray, np.
     n = p_ned.shape[0]
     if n < PREFILTER_MIN_N:
         return _pair_indices(n)
-    c = p_ned - p_ned.mean(axis=0)
-    sq = np.einsum("ij,ij->i", c, c)
-    d2 = c @ c.T
-    d2 *= -2.0
-    d2 += sq[:, None]
-    d2 += sq[None, :]
+    d2, sq = _gram_distances(p_ned)
     bound = (d_colav + PREFILTER_MARGIN_M) ** 2 + 1e-12 * float(sq.max())
     return np.divmod(np.flatnonzero((d2 < bound) & _upper_triangle(n)), n)   # row-major, like np.nonzero
 
@@ -209,6 +204,35 @@ def _read_only(a: np.ndarray) -> np.ndarray:
 # shared result when no pair is within d_colav (read-only, so sharing is safe)
 _NO_PAIRS = ColavPairs(i=_read_only(np.zeros(0, int)), j=_read_only(np.zeros(0, int)),
                        dist=_read_only(np.zeros(0)), u=_read_only(np.zeros((0, 3))))
+
+
+def min_pair_distance(p_ned: np.ndarray) -> float:
+    """The smallest ||p_i - p_j|| over the pairs i < j (inf for fewer than two points), computed
+    exactly (np.linalg.norm of the differences) over the pairs the Gram bound leaves in play for
+    a large fleet: those within twice its rounding error of the smallest bound."""
+    n = p_ned.shape[0]
+    if n < 2:
+        return math.inf
+    if n < PREFILTER_MIN_N:
+        ii, jj = _pair_indices(n)
+    else:
+        d2, sq = _gram_distances(p_ned)
+        slack = 2e-12 * float(sq.max()) + 1e-300
+        upper = _upper_triangle(n)
+        ii, jj = np.divmod(np.flatnonzero((d2 <= float(d2[upper].min()) + slack) & upper), n)
+    return float(np.min(np.linalg.norm(p_ned[ii] - p_ned[jj], axis=1)))
+
+
+def _gram_distances(p_ned: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(n, n) squared distances |c_i|^2 + |c_j|^2 - 2 c_i.c_j of the centred points (cheap, with a
+    rounding error of ~1e-16 of the largest |c_i|^2), and those |c_i|^2."""
+    c = p_ned - p_ned.mean(axis=0)
+    sq = np.einsum("ij,ij->i", c, c)
+    d2 = c @ c.T
+    d2 *= -2.0
+    d2 += sq[:, None]
+    d2 += sq[None, :]
+    return d2, sq
 
 
 def find_colav_pairs(p_ned: np.ndarray, d_colav: float, movable: np.ndarray) -> ColavPairs:

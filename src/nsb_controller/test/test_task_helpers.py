@@ -123,6 +123,21 @@ def test_ruling_far_pairs_out_first_changes_no_bit(monkeypatch):
         assert a.dtype == b.dtype and np.array_equal(a, b)
 
 
+@pytest.mark.parametrize("n", [0, 1, 2, tasks.PREFILTER_MIN_N - 1, tasks.PREFILTER_MIN_N, 200])
+def test_the_smallest_pair_distance_is_that_of_every_pair_bit_for_bit(n):
+    """min over the (n, n) distance matrix, the way the status computed it before: same bits."""
+    p, _ = _large_fleet(max(n, 4))
+    p = p[:n]
+    got = tasks.min_pair_distance(p)
+    if n < 2:
+        assert got == math.inf
+        return
+    every = np.linalg.norm(p[:, None, :] - p[None, :, :], axis=2)[np.triu_indices(n, 1)]
+    assert got == float(np.min(every))
+    assert got == pytest.approx(min(d for _, _, d, _ in _pairs_one_by_one(p, math.inf, np.ones(n, bool))),
+                                rel=1e-15)
+
+
 def test_no_pairs_is_a_shared_read_only_result():
     far = np.array([[0.0, 0.0, 0.0], [50.0, 0.0, 0.0]])
     pairs = tasks.find_colav_pairs(far, 10.0, np.ones(2, bool))
