@@ -40,6 +40,12 @@ UNNAMED = '(no ROS node name)'
 #: usually arrives within milliseconds, but on a fresh, busy start it was still unknown two checks
 #: later and tripped strict_sources on the simulator itself).
 UNNAMED_GRACE_CHECKS = 5
+#: A watch of more topics than this looks up the publishers of this many at each check (in turn),
+#: and of those whose publisher count changed since they were last looked up: one look-up costs
+#: ~0.3 ms in the graph of a 200-vehicle mission, 0.1 s for the simulator's 200 inputs every second.
+#: A new publisher changes the count, so it is still seen at the next check; one that replaced
+#: another between two checks is seen within len(topics) / this many checks.
+LOOKUPS_PER_CHECK = 16
 _RMW_UNKNOWN_NAME = '_NODE_NAME_UNKNOWN_'
 
 
@@ -73,8 +79,23 @@ class SourceWatch:
         self.seen: Dict[str, Set[str]] = {}               # every unexpected publisher seen, per topic
         self.checks = 0
         self._unnamed_checks: Dict[str, int] = {}         # checks in a row with an unnamed publisher
+        self._counts: Dict[str, int] = {}                 # publishers at the last look-up, per topic
+        self._turn = 0                                    # where the next look-ups in turn start
+
+    def due(self, count: Callable[[str], int]) -> List[str]:
+        """The topics to look up at this check (all of a small watch); ``count(topic)``: how many
+        publishers the graph has on it now (cheaper than naming them)."""
+        topics = list(self.expected)
+        if len(topics) <= LOOKUPS_PER_CHECK:
+            return topics
+        in_turn = {topics[(self._turn + k) % len(topics)] for k in range(LOOKUPS_PER_CHECK)}
+        self._turn = (self._turn + LOOKUPS_PER_CHECK) % len(topics)
+        return [t for t in topics if t in in_turn or t in self.present or t in self._unnamed_checks
+                or count(t) != self._counts.get(t)]
 
     def update(self, topic: str, publishers: Iterable[str]) -> List[str]:
+        publishers = list(publishers)
+        self._counts[topic] = len(publishers)
         publishers = set(publishers)
         if UNNAMED in publishers:
             self._unnamed_checks[topic] = self._unnamed_checks.get(topic, 0) + 1
@@ -124,13 +145,14 @@ def unexpected_in(diagnostic_values: Mapping[object, Mapping[str, str]]) -> Dict
 def watch_publishers(node, watch: SourceWatch, period_s: float,
                      on_new: Callable[[str, List[str]], None]):
     """Check ``watch``'s topics on ``node``'s graph now and every ``period_s`` of wall time (steady
-    clock: the check must run while sim time stands still); ``on_new(topic, nodes)`` for each new
-    unexpected publisher. Returns the timer."""
+    clock: the check must run while sim time stands still; a large watch looks up some topics at
+    each, SourceWatch.due); ``on_new(topic, nodes)`` for each new unexpected publisher. Returns the
+    timer."""
     from rclpy.clock import Clock, ClockType
 
     def check():
         watch.checks += 1
-        for topic in watch.expected:
+        for topic in watch.due(node.count_publishers):
             publishers = [node_fqn(info.node_name, info.node_namespace)
                           for info in node.get_publishers_info_by_topic(topic)]
             new = watch.update(topic, publishers)

@@ -73,7 +73,9 @@ def spin(nodes, executor=None) -> None:
         if profiler is not None:
             profiler.disable()
             os.makedirs(profile_dir, exist_ok=True)
-            name = '_'.join(node.get_fully_qualified_name().strip('/').replace('/', '.') for node in nodes)
+            names = [node.get_fully_qualified_name().strip('/').replace('/', '.') for node in nodes]
+            # a process of many nodes (grouped controllers): a file name must stay under 255 bytes
+            name = '_'.join(names) if len(names) <= 3 else f'{names[0]}_and_{len(names) - 1}_more'
             profiler.dump_stats(os.path.join(profile_dir, f'{name or "node"}.{os.getpid()}.prof'))
 
 

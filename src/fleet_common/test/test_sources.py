@@ -62,3 +62,44 @@ def test_a_publisher_without_a_node_name_counts_only_when_it_stays_unnamed():
     for _ in range(src.UNNAMED_GRACE_CHECKS - 1):
         assert w.update(ODOM, ['/fleet_sim', unnamed]) == []
     assert w.update(ODOM, ['/fleet_sim', unnamed]) == [src.UNNAMED] and w.alarm   # a participant with no node
+
+
+def fleet_watch(n):
+    return src.SourceWatch({f'/auv{k}/wrench_cmd': [f'/auv{k}/hand_position_controller'] for k in range(n)})
+
+
+def look_up(w, graph):
+    """One check as watch_publishers runs it, on a graph {topic: [publisher names]}: the topics looked up."""
+    due = w.due(lambda topic: len(graph.get(topic, [])))
+    for topic in due:
+        w.update(topic, graph.get(topic, []))
+    return due
+
+
+def test_a_small_watch_looks_up_every_topic_at_every_check():
+    w = fleet_watch(src.LOOKUPS_PER_CHECK)
+    assert w.due(lambda topic: 1 / 0) == list(w.expected)       # no count needed either
+
+
+def test_a_large_watch_looks_up_its_topics_in_turn_and_a_changed_count_at_once():
+    n = 3 * src.LOOKUPS_PER_CHECK + 5
+    w = fleet_watch(n)
+    graph = {topic: list(names) for topic, names in w.expected.items()}
+    seen = []
+    for _ in range(4):                                          # every topic within ceil(n / lookups) checks
+        due = look_up(w, graph)
+        assert len(due) <= src.LOOKUPS_PER_CHECK + n            # (the first check: every count is new)
+        seen += due
+    assert set(seen) == set(w.expected)
+    assert all(len(look_up(w, graph)) == src.LOOKUPS_PER_CHECK for _ in range(5))     # settled: only in turn
+    # a new publisher changes the count: looked up (and reported) at the next check, in turn or not
+    rogue_topic = '/auv7/wrench_cmd'
+    graph[rogue_topic] = graph[rogue_topic] + ['/rogue']
+    due = look_up(w, graph)
+    assert rogue_topic in due and w.present == {rogue_topic: ('/rogue',)}
+    assert all(rogue_topic in look_up(w, graph) for _ in range(3))   # while it is there
+    # a publisher replaced by another between two checks (same count): seen when its turn comes
+    swapped = '/auv30/wrench_cmd'
+    graph[swapped] = ['/impostor']
+    found = [swapped in look_up(w, graph) and w.present.get(swapped) == ('/impostor',) for _ in range(4)]
+    assert any(found)
