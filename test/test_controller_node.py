@@ -178,8 +178,10 @@ def test_malformed_input_is_rejected_never_passed_on(procs, ros_in_test, tmp_pat
 
 
 def test_one_process_hosts_several_vehicles(procs, ros_in_test, tmp_path):
+    """Each answers its own states; a state whose mu does not come is answered after mu_wait_s by
+    every one of them (the process's one wall timer checks the waits of all its nodes)."""
     proc = procs.start_node('ctrl_group', 'hand_position_ctrl', 'hand_position_controller',
-                            ['--params-file', str(controller_params(tmp_path))],
+                            ['--params-file', str(controller_params(tmp_path, mu_wait_s=1.0))],
                             args=['--vehicles', 'auv0', 'auv1', 'auv2'])
     vehicles = ['auv0', 'auv1', 'auv2']
     feeder = Feeder(ros_in_test, vehicles)
@@ -191,6 +193,10 @@ def test_one_process_hosts_several_vehicles(procs, ros_in_test, tmp_path):
         tau = feeder.answer(v, 0, proc)
         assert np.all(np.isfinite(tau)) and tau[0] > 0
         assert feeder.wrenches[v][0][1].header.frame_id == f'{v}/base_link_frd'
+    for v in vehicles:
+        feeder.send_state(v, DT_NS, random_state(rng))               # no mu for this stamp
+    for v in vehicles:
+        assert np.all(np.isfinite(feeder.answer(v, DT_NS, proc)))
 
 
 def test_singular_hand_length_is_refused_with_the_reason(procs, tmp_path):

@@ -54,11 +54,13 @@ from .observer import HandAccelerationObserver
 from .parameters import CONTROLLER_PARAMETERS
 
 SPECS = {spec.name: spec for spec in CONTROLLER_PARAMETERS}
+#: The wall-clock check of the waits and timeouts (lockstep mu wait, real-time state timeout).
+WALL_TIMER_PERIOD_S = 0.02
 
 
 class HandPositionControllerNode(Node):
 
-    def __init__(self, vehicle: Optional[str] = None, **node_kwargs):
+    def __init__(self, vehicle: Optional[str] = None, wall_timer: bool = True, **node_kwargs):
         super().__init__('hand_position_controller', **({'namespace': f'/{vehicle}'} if vehicle else {}),
                          **node_kwargs)
         self.vehicle = self.get_namespace().strip('/').split('/')[-1] or 'auv0'
@@ -92,7 +94,7 @@ class HandPositionControllerNode(Node):
             f'/{self.vehicle}/hand_accel_cmd': src.for_vehicle(g('expected_publishers.hand_accel_cmd'), self.vehicle)})
         self.strict_sources = g('strict_sources')
         self.source_trip: Optional[str] = None   # strict_sources: why the output is the failsafe for good
-        self._init_topics(g('source_check_period_s'))
+        self._init_topics(g('source_check_period_s'), wall_timer)
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.add_post_set_parameters_callback(self._after_set_parameters)
         self.get_logger().info(
@@ -120,8 +122,9 @@ class HandPositionControllerNode(Node):
         self.wrench_encoder = cv.VectorPairEncoder(self.body_frame)
         self.hand_encoder = cv.HandStateEncoder()
 
-    def _init_topics(self, source_check_period_s: float):
-        """Publishers, subscriptions (in the vehicle's namespace), the wall timer, the source watch."""
+    def _init_topics(self, source_check_period_s: float, wall_timer: bool):
+        """Publishers, subscriptions (in the vehicle's namespace), the wall timer (unless the process
+        has one for all its controllers: hosted_nodes), the source watch."""
         # State, mu and the wrench travel serialized (raw): see fleet_common.cdr.
         self.wrench_pub = self.create_publisher(WrenchStamped, 'wrench_cmd', COMMAND_PUB_QOS)
         self.hand_pub = self.create_publisher(HandState, 'hand_state', STATE_PUB_QOS)
@@ -130,7 +133,8 @@ class HandPositionControllerNode(Node):
         self.create_subscription(TwistStamped, 'water_velocity', self._on_water, STATE_QOS, raw=True)
         self.create_subscription(AccelStamped, 'hand_accel_cmd', self._on_mu, COMMAND_QOS, raw=True)
         # Wall-clock timeouts must fire even while sim time stands still (lockstep).
-        self.create_timer(0.02, self._on_wall_timer, clock=Clock(clock_type=ClockType.STEADY_TIME))
+        if wall_timer:
+            self.create_timer(WALL_TIMER_PERIOD_S, self._on_wall_timer, clock=Clock(clock_type=ClockType.STEADY_TIME))
         src.watch_publishers(self, self.sources, source_check_period_s, self._on_unexpected_publishers)
 
     def _on_set_parameters(self, params):
@@ -325,6 +329,24 @@ class HandPositionControllerNode(Node):
         self.diag_pub.publish(diag.make_array(cv.ns_to_stamp(t_ns), [status, sources]))
 
 
+def hosted_nodes(vehicles: Optional[list]):
+    """The controller nodes of one process: one (its namespace from the command line), or one per
+    vehicle sharing one wall timer (50 nodes with a 50 Hz timer each spent a third of their
+    process's CPU in the executor waking them)."""
+    if not vehicles or len(vehicles) == 1:
+        yield HandPositionControllerNode(vehicles[0] if vehicles else None)
+        return
+    nodes = []
+    for vehicle in vehicles:
+        nodes.append(HandPositionControllerNode(vehicle, wall_timer=False))
+        yield nodes[-1]
+
+    def on_wall_timer():
+        for node in nodes:
+            node._on_wall_timer()
+    nodes[0].create_timer(WALL_TIMER_PERIOD_S, on_wall_timer, clock=Clock(clock_type=ClockType.STEADY_TIME))
+
+
 def main(args=None):
     argv = sys.argv if args is None else args
     ros_argv = rclpy.utilities.remove_ros_args(argv)
@@ -335,8 +357,7 @@ def main(args=None):
     parser.add_argument('--vehicles', nargs='+', default=None,
                         help='host one controller node per named vehicle in this process')
     options = parser.parse_args(ros_argv[1:])
-    run_nodes('hand_position_controller',
-              lambda: (HandPositionControllerNode(vehicle) for vehicle in (options.vehicles or [None])), argv)
+    run_nodes('hand_position_controller', lambda: hosted_nodes(options.vehicles), argv)
 
 
 if __name__ == '__main__':
