@@ -6,7 +6,7 @@ Every figure is measured in this run (nothing is copied from earlier runs); the 
 and written to OUT/bench.txt, the figures to OUT/bench.json. Goals are printed next to the
 figures with PASS/MISS; nothing is asserted. Phases (default order):
 
-  micro      nsb_step_us, sim_step_us for n = 3, 10, 30, 50 (in process, no ROS)
+  micro      nsb_step_us, sim_step_us for n = 3, 10, 30, 50, 100, 200 (in process, no ROS)
   core       core_rtf: the paper mission closed in one process with the same core code
   roundtrip  bare_roundtrip_ms: ping/echo between two plain rclpy processes (SingleThreadedExecutor)
   roundtrip_events  the same with rclpy's EventsExecutor (what the nodes spin on), for comparison
@@ -18,6 +18,8 @@ figures with PASS/MISS; nothing is asserted. Phases (default order):
              per-hop latencies of one lockstep step (simulator -> supervisor -> controller -> simulator)
   fleet50    lockstep_rtf_50: 50 vehicles in formation through the graph (controllers grouped), no recorder
   fleet50_recorded  the same with the recorder, as `make mission` would run it (full mode only, shorter)
+  fleet200   lockstep_rtf_200: config/scenarios/fleet_200.yaml (200 vehicles, 50 controllers per process),
+             a short span of it through `fleet_mission run`, recorded (full mode only)
   realtime   realtime_latency_ms_p50/p99: real-time mode, state stamp -> command, third observer
   campaign   campaign_missions_per_hour (graph and core engine): `fleet_mission campaign` of 4 paper
              missions one at a time and two at once (--workers 1 / 2), and the parallel speed-up
@@ -50,16 +52,18 @@ from .bench_tools.determinism_check import run_determinism
 from .bench_tools import scenarios as bscn
 from fleet_mission.processes import ProcessGroup, find_executable, reserve_domain_id, ros_environment
 
-NS = (3, 10, 30, 50)
+NS = (3, 10, 30, 50, 100, 200)
+#: The fleets the second growth exponent is fitted over: where the per-vehicle work dominates.
+NS_TAIL = (50, 100, 200)
 PHASES = ('micro', 'core', 'roundtrip', 'roundtrip_events', 'roundtrip_paced', 'lockstep', 'live_view', 'determinism',
-          'probe', 'fleet50', 'fleet50_recorded', 'realtime', 'campaign')
+          'probe', 'fleet50', 'fleet50_recorded', 'fleet200', 'realtime', 'campaign')
 
 FULL = dict(roundtrips=2000, roundtrip_warmup=200, paced_roundtrips=300, paper_s=400.0, probe_s=400.0, core_s=400.0,
-            nsb_steps=300, sim_repeats=150, fleet_n=50, fleet_s=60.0, fleet_rec_s=30.0, realtime_s=60.0,
-            campaign_s=400.0)
+            nsb_steps=300, sim_repeats=150, fleet_n=50, fleet_s=60.0, fleet_rec_s=30.0, fleet200_s=15.0,
+            realtime_s=60.0, campaign_s=400.0)
 QUICK = dict(roundtrips=500, roundtrip_warmup=100, paced_roundtrips=100, paper_s=60.0, probe_s=60.0, core_s=100.0,
-             nsb_steps=100, sim_repeats=50, fleet_n=50, fleet_s=10.0, fleet_rec_s=0.0, realtime_s=20.0,
-             campaign_s=30.0)
+             nsb_steps=100, sim_repeats=50, fleet_n=50, fleet_s=10.0, fleet_rec_s=0.0, fleet200_s=0.0,
+             realtime_s=20.0, campaign_s=30.0)
 
 # Goals (printed, never asserted).
 GOALS = {
@@ -68,10 +72,13 @@ GOALS = {
     'nsb_step_us[50]': ('<=', 2000.0),
     'nsb_growth_exponent': ('<=', 2.2),     # "~n^2 or better": 2 plus a little fitting slack
     'lockstep_rtf_50': ('>=', 1.0),
+    'lockstep_rtf_200': ('>=', 1.0),
     'realtime_latency_ms_p99': ('<=', 5.0),
     'live_view_rtf_cost': ('<=', 0.10),
 }
 FOREIGN_WARN = 0.10     # other work above 10 % of the machine during a phase: say so
+#: What the 200-vehicle mission records (the issue asks for a 'states' profile, which the recorder does not have yet).
+FLEET200_RECORDED = "every topic, as `make mission` records today (no 'states' record profile yet)"
 
 
 # ---------------------------------------------------------------------------- helpers
@@ -192,12 +199,11 @@ def run_micro(cfg, root: Path) -> dict:
     for n in NS:
         nsb[n] = core_loop.nsb_step_us(n, steps=cfg['nsb_steps'])
         sim[n] = core_loop.sim_step_us(n, model, repeats=cfg['sim_repeats'])
-    return {
-        'nsb': nsb, 'sim': sim,
-        'nsb_growth_exponent': core_loop.fit_exponent(NS, [nsb[n]['median_us'] for n in NS]),
-        'sim_growth_exponent': core_loop.fit_exponent(NS, [sim[n]['median_us'] for n in NS]),
-        'hand_command_us_n1': core_loop.hand_command_us(model, 1),
-    }
+    out = {'nsb': nsb, 'sim': sim, 'hand_command_us_n1': core_loop.hand_command_us(model, 1)}
+    for name, series in (('nsb', nsb), ('sim', sim)):
+        for suffix, ns in (('', NS), ('_tail', NS_TAIL)):
+            out[f'{name}_growth_exponent{suffix}'] = core_loop.fit_exponent(ns, [series[n]['median_us'] for n in ns])
+    return out
 
 
 def run_core(cfg, root: Path) -> dict:
@@ -552,9 +558,14 @@ def build_table(res: dict) -> List[str]:
         values = res.get(key) or {}
         for n in NS:
             row(f'{key}[{n}]', values.get(n), unit, f'{key}[{n}]')
-    row('nsb_growth_exponent', res.get('nsb_growth_exponent'), '(n^k)')
-    row('sim_growth_exponent', res.get('sim_growth_exponent'), '(n^k)')
+    for name in ('nsb', 'sim'):
+        row(f'{name}_growth_exponent', res.get(f'{name}_growth_exponent'), f'(n^k, {NS[0]}..{NS[-1]})')
+        row(f'{name}_growth_exponent_tail', res.get(f'{name}_growth_exponent_tail'),
+            f'(n^k, {NS_TAIL[0]}..{NS_TAIL[-1]})')
     row('lockstep_rtf_50', res.get('lockstep_rtf_50'), 'x')
+    row('lockstep_rtf_200', res.get('lockstep_rtf_200'), 'x')
+    if res.get('details', {}).get('fleet200'):
+        lines.append(f"  {'  (recorded: ' + res['details']['fleet200']['record_profile'] + ')':34s}")
     row('realtime_latency_ms_p50', res.get('realtime_latency_ms_p50'), 'ms')
     row('realtime_latency_ms_p99', res.get('realtime_latency_ms_p99'), 'ms')
     median_and_p99('bare round trip at 10 Hz', res.get('details', {}).get('roundtrip_paced'))
@@ -569,7 +580,7 @@ def build_table(res: dict) -> List[str]:
 
 def _where_the_time_goes(d: dict) -> List[str]:
     lines = ['', 'where the time goes']
-    for name in ('lockstep', 'probe', 'fleet50', 'fleet50_recorded', 'realtime'):
+    for name in ('lockstep', 'probe', 'fleet50', 'fleet50_recorded', 'fleet200', 'realtime'):
         if d.get(name):
             lines += _mission_lines(name, d[name], d.get('core') or {})
     core = d.get('core')
@@ -674,12 +685,18 @@ NOTES = {
     'nsb_step_us': 'median NsbSupervisor.step for n vehicles on a 15 m grid (no COLAV, d_COLAV 10 m), straight '
                    'path, no obstacles; the fleet moves as ideal double integrators between steps.',
     'sim_step_us': 'median LauvModel.rk4_substeps(10 x 10 ms) for the whole fleet = one 0.1 s publish period of '
-                   'physics; sim_step_us_per_vehicle = that / n. Exponents: log-log least squares over n = 3..50.',
+                   'physics; sim_step_us_per_vehicle = that / n. Exponents: log-log least squares over n = 3..200 '
+                   '(*_growth_exponent) and over n = 50..200 (*_growth_exponent_tail: where the per-vehicle and '
+                   'per-pair work, not the fixed cost of a call, dominates).',
     'lockstep_rtf_50': '50 vehicles in a 15 m grid formation on a straight path (10 controllers per process), '
                        'through `fleet_mission run --no-record`; RTF from the passive /clock probe, so the figure '
                        'is the control graph of docs/DESIGN.md section 1 alone. details.fleet50_recorded (full mode, '
                        'shorter) is the same mission with the recorder (250 topics), RTF from its metrics.json. '
                        'No obstacles; spacing 15 m > d_COLAV, so neither COLAV nor obstacle avoidance is active.',
+    'lockstep_rtf_200': 'config/scenarios/fleet_200.yaml (200 vehicles in a 10 x 20 grid 15 m apart on a straight '
+                        'line, 50 controllers per process: 4 controller processes) for config.fleet200_s of sim '
+                        'time through `fleet_mission run`, recorded; RTF from its metrics.json (the recorder\'s '
+                        '/clock span). Full mode only. details.fleet200.record_profile says what was recorded.',
     'realtime_latency_ms': 'paper mission in simulation.time_mode realtime (--no-record), 3 vehicles. The '
                            'simulator measures it: for the first command of each vehicle answering a state it '
                            'published, receipt time (CLOCK_MONOTONIC) - the state stamp as wall time (the timer tick '
@@ -766,7 +783,7 @@ class BenchRun:
 
     def run(self) -> int:
         for step in (self.micro, self.core, self.roundtrips, self.lockstep, self.live_view, self.determinism,
-                     self.probe, self.fleet50, self.fleet50_recorded, self.realtime, self.campaign):
+                     self.probe, self.fleet50, self.fleet50_recorded, self.fleet200, self.realtime, self.campaign):
             step()
         return self.finish()
 
@@ -782,8 +799,9 @@ class BenchRun:
         res['nsb_step_us'] = {n: micro['nsb'][n]['median_us'] for n in NS}
         res['sim_step_us'] = {n: micro['sim'][n]['median_us'] for n in NS}
         res['sim_step_us_per_vehicle'] = {n: micro['sim'][n]['per_vehicle_us'] for n in NS}
-        res['nsb_growth_exponent'] = micro['nsb_growth_exponent']
-        res['sim_growth_exponent'] = micro['sim_growth_exponent']
+        for key in ('nsb_growth_exponent', 'sim_growth_exponent', 'nsb_growth_exponent_tail',
+                    'sim_growth_exponent_tail'):
+            res[key] = micro[key]
         if any(micro['nsb'][n]['colav_active'] for n in NS):
             self.errors['micro'] = 'COLAV became active in the nsb micro benchmark (it should not)'
 
@@ -905,6 +923,26 @@ class BenchRun:
             if fleet_rec['exit_code'] != 0:
                 self.warnings['fleet50_recorded'] = f'mission exit {fleet_rec["exit_code"]} ' \
                                                     f'({fleet_rec.get("exit_reason")})'
+
+    def fleet200(self):
+        duration_s = self.cfg['fleet200_s']
+        if duration_s <= 0:
+            return
+        scenario = bscn.scenario_variant(bscn.FLEET_200_SCENARIO, self.scen_dir / 'fleet_200.yaml', duration_s,
+                                         root=self.root)
+        fleet = self.phase('fleet200', lambda: run_mission('fleet_200', scenario, self.work, record=True, probe=False,
+                                                           probe_clock=False, duration_s=duration_s, log=_log))
+        if not fleet:
+            return
+        fleet['record_profile'] = FLEET200_RECORDED
+        self.details['fleet200'] = fleet
+        rtf = (fleet.get('metrics') or {}).get('real_time_factor')
+        if rtf and fleet['sim_reached_end']:
+            self.res['lockstep_rtf_200'] = rtf
+        if fleet['exit_code'] != 0 or not rtf:
+            self.errors['fleet200'] = f'mission exit {fleet["exit_code"]} ({fleet.get("exit_reason")})' + \
+                (f'; bench: {fleet["bench_interrupted"]}' if fleet.get('bench_interrupted') else '') + \
+                ('' if rtf else '; no RTF')
 
     def _realtime_with_retry(self):
         # One retry: a failed attempt is reported (warnings.realtime, details.realtime.failed_attempts; its

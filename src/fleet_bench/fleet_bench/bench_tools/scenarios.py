@@ -8,6 +8,8 @@ from typing import Optional
 import numpy as np
 import yaml
 
+from fleet_scenario import formation
+
 PAPER_SCENARIO = Path('config/scenarios/paper_spiral.yaml')
 NOMINAL_MODEL = Path('config/vehicles/lauv_nominal.yaml')
 
@@ -23,11 +25,15 @@ def repo_root() -> Path:
                             'run the bench from the repository root')
 
 
-def paper_variant(out_file: Path, duration_s: float, time_mode: str = 'lockstep',
-                  record: Optional[bool] = None, root: Optional[Path] = None) -> Path:
-    """A copy of the paper scenario with another duration / time mode (vehicle model made absolute)."""
+FLEET_200_SCENARIO = Path('config/scenarios/fleet_200.yaml')
+
+
+def scenario_variant(source: Path, out_file: Path, duration_s: float, time_mode: str = 'lockstep',
+                     record: Optional[bool] = None, root: Optional[Path] = None) -> Path:
+    """A copy of a shipped scenario (relative to the repository) with another duration / time mode
+    (vehicle model made absolute)."""
     root = root or repo_root()
-    src = root / PAPER_SCENARIO
+    src = root / source
     data = yaml.safe_load(src.read_text())
     for key in ('model', 'controller_model'):
         value = data['vehicles'].get(key)
@@ -42,14 +48,16 @@ def paper_variant(out_file: Path, duration_s: float, time_mode: str = 'lockstep'
     return out_file
 
 
+def paper_variant(out_file: Path, duration_s: float, time_mode: str = 'lockstep',
+                  record: Optional[bool] = None, root: Optional[Path] = None) -> Path:
+    """A copy of the paper scenario with another duration / time mode (vehicle model made absolute)."""
+    return scenario_variant(PAPER_SCENARIO, out_file, duration_s, time_mode, record, root)
+
+
 def grid_offsets(n: int, spacing_m: float = 15.0) -> np.ndarray:
-    """n slots of a flat grid (rows along the path x axis, columns along y), centred: sum zero."""
-    ny = max(1, int(math.ceil(math.sqrt(n / 2.0))))
-    nx = int(math.ceil(n / ny))
-    pts = np.array([[ix * spacing_m, iy * spacing_m, 0.0] for ix in range(nx) for iy in range(ny)])[:n]
-    pts -= pts.mean(axis=0)
-    pts[np.abs(pts) < 1e-12] = 0.0
-    return pts
+    """n slots of a flat grid (rows across the path, one behind the other), centred: sum zero; about
+    twice as long as wide (fleet_scenario.formation, the scenarios' own pattern)."""
+    return formation.pattern_slots('grid', n, spacing_m, columns=max(1, int(math.ceil(math.sqrt(n / 2.0)))))
 
 
 # Older fleet_sim versions could not start without obstacles (obstacles.* typed parameters without a
