@@ -32,9 +32,16 @@ supervisor:
   d_colav_m: 10.0
   u_los_mps: 1.0
   lookahead_m: 15.0
+  # A step of 200 vehicles takes ~0.3 s of wall time on 2 cores and a node may see its input
+  # seconds late in a burst: the lockstep waits are long, so that none expires (a wait that expires
+  # makes the mission depend on timing: metrics.json deterministic false); they cost nothing otherwise.
+  lockstep_wait_s: 10.0
+controller:
+  mu_wait_s: 10.0
 simulation:
   time_mode: lockstep
   physics_rate_hz: 100.0
   state_rate_hz: 10.0
+  lockstep_timeout_s: 30.0
 mission:
   duration_s: 60.0
