@@ -44,4 +44,4 @@ simulation:
   state_rate_hz: 10.0
   lockstep_timeout_s: 30.0
 mission:
-  duration_s: 60.0
+  duration_s: 30.0
