@@ -8,10 +8,27 @@ HYPOTHESIS_PROFILE=mutation: derandomized, no example database (make mutation).
 Each prints the reproduction blob of a failing example.
 """
 import os
+import sys
 from pathlib import Path
 
 import pytest
 from hypothesis import settings
+
+WORKSPACE = Path(__file__).resolve().parent
+
+
+def _source_trees_first() -> None:
+    """Unit tests import the packages from src/ (no install needed), and the workspace's test
+    helpers (test/: the synthetic bag) from anywhere. In a full run this holds for the integration
+    tests too; with colcon's symlink install, install/ points at these same files."""
+    for package_dir in sorted((WORKSPACE / 'src').iterdir(), reverse=True):
+        if (package_dir / package_dir.name / '__init__.py').is_file() and str(package_dir) not in sys.path:
+            sys.path.insert(0, str(package_dir))
+    if str(WORKSPACE / 'test') not in sys.path:
+        sys.path.append(str(WORKSPACE / 'test'))
+
+
+_source_trees_first()
 
 settings.register_profile('ci', derandomize=True, print_blob=True)
 settings.register_profile('explore', derandomize=False, print_blob=True)
@@ -19,7 +36,7 @@ settings.register_profile('mutation', derandomize=True, print_blob=True, databas
 settings.load_profile(os.environ.get('HYPOTHESIS_PROFILE', 'ci'))
 
 
-VEHICLE_FILES = Path(__file__).resolve().parent / 'config' / 'vehicles'
+VEHICLE_FILES = WORKSPACE / 'config' / 'vehicles'
 
 
 def lauv_model(name: str):

@@ -1,16 +1,11 @@
-"""Make ``auv_model`` importable from the source tree (no installation needed) and share fixtures."""
+"""auv_model unit tests: the parameter sets and the model (the root conftest puts src/ first on sys.path)."""
 
-import sys
 from pathlib import Path
 
 import pytest
 
-PKG_ROOT = Path(__file__).resolve().parents[1]          # src/auv_model
 REPO_ROOT = Path(__file__).resolve().parents[3]         # repository root
 CONFIG_DIR = REPO_ROOT / "config" / "vehicles"
-
-if str(PKG_ROOT) not in sys.path:
-    sys.path.insert(0, str(PKG_ROOT))
 
 
 @pytest.fixture(scope="session")

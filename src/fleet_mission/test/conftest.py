@@ -1,14 +1,7 @@
-"""fleet_mission tests: source tree first on sys.path, isolated ROS graphs, process cleanup."""
-import sys
-from pathlib import Path
-
+"""fleet_mission tests: isolated ROS graphs, process cleanup (the root conftest puts src/ first on sys.path)."""
 import pytest
 
-PKG_ROOT = Path(__file__).resolve().parents[1]          # src/fleet_mission
-if str(PKG_ROOT) not in sys.path:
-    sys.path.insert(0, str(PKG_ROOT))
-
-from fleet_mission.processes import ProcessGroup, reserve_domain_id, ros_environment  # noqa: E402
+from fleet_mission.processes import ProcessGroup, reserve_domain_id, ros_environment
 
 
 @pytest.fixture

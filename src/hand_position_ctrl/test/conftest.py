@@ -1,16 +1,6 @@
-"""Make ``hand_position_ctrl`` and ``auv_model`` importable from the source tree; shared fixtures."""
-
-import sys
-from pathlib import Path
+"""hand_position_ctrl unit tests: the root conftest's LAUV models under this package's names."""
 
 import pytest
-
-SRC = Path(__file__).resolve().parents[2]               # src/
-
-for pkg in ("auv_model", "hand_position_ctrl"):
-    path = str(SRC / pkg)
-    if path not in sys.path:
-        sys.path.insert(0, path)
 
 
 @pytest.fixture(scope="session")
