@@ -55,7 +55,8 @@ def missions(tmp_path_factory):
 
 
 def test_every_recorded_stream_is_identical_run_after_run_and_two_at_once(missions):
-    from fleet_analysis.determinism import STEPPED_SUFFIXES, first_difference, recorded_streams
+    from fleet_analysis.determinism import first_difference, recorded_streams
+    from fleet_analysis.topics import STEPPED_SUFFIXES
     _, outs = missions
     reference = recorded_streams(outs[0] / 'bag')
     assert {len(reference[f'/auv{i}/{s}']) for i in range(3) for s in STEPPED_SUFFIXES} == {STEPS}

@@ -282,6 +282,41 @@ def test_rate_rules():
     expect_error(with_value(base_data(), ('supervisor', 'rate_hz'), 20.0), 'supervisor.rate_hz')
 
 
+def test_controllers_per_process_needs_the_grouped_layout():
+    data = with_value(base_data(), ('vehicles', 'controllers_per_process'), 3)
+    expect_error(data, 'vehicles.controllers_per_process')
+    for layout in ('per_node', 'single'):
+        expect_error(with_value(copy.deepcopy(data), ('mission', 'process_layout'), layout),
+                     'vehicles.controllers_per_process')
+    grouped = scn.validate(with_value(data, ('mission', 'process_layout'), 'grouped'), PAPER)
+    assert grouped.data['vehicles']['controllers_per_process'] == 3
+
+
+@pytest.mark.parametrize('overrides, field, value', [
+    ({'mission.process_layout': 'single'}, ('mission', 'process_layout'), 'single'),
+    ({'mission.record_profile': 'states'}, ('mission', 'record_profile'), 'states'),
+    ({'supervisor.gains.lambda_p1': 0.25}, ('supervisor', 'gains', 'lambda_p1'), 0.25),
+])
+def test_load_sets_overrides_before_it_validates(tmp_path, overrides, field, value):
+    path = tmp_path / 'paper.yaml'
+    path.write_text(yaml.safe_dump(base_data()))
+    data = scn.load(path, overrides).data
+    for key in field:
+        data = data[key]
+    assert data == value
+
+
+@pytest.mark.parametrize('overrides, field', [
+    ({'mission.process_layout': 'threads'}, 'mission.process_layout'),
+    ({'mission.record_profile': 'everything'}, 'mission.record_profile'),
+])
+def test_an_override_is_checked_as_the_field_is(tmp_path, overrides, field):
+    path = tmp_path / 'paper.yaml'
+    path.write_text(yaml.safe_dump(base_data()))
+    with pytest.raises(scn.ScenarioError, match=field.replace('.', r'\.')):
+        scn.load(path, overrides)
+
+
 def test_missing_model_file_is_refused():
     expect_error(with_value(base_data(), ('vehicles', 'model'), str(REPO / 'no' / 'such.yaml')), 'vehicles.model')
     expect_error(with_value(base_data(), ('vehicles', 'controller_model'), 'nowhere.yaml'),

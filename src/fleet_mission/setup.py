@@ -30,6 +30,7 @@ setup(
     entry_points={
         'console_scripts': [
             'fleet_mission = fleet_mission.cli:main',
+            'fleet_container = fleet_mission.container:main',
         ],
     },
 )

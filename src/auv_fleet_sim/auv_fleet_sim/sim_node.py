@@ -91,8 +91,8 @@ def _read_obstacles(values: dict) -> Obstacles:
 
 class FleetSimNode(Node):
 
-    def __init__(self):
-        super().__init__('fleet_sim')
+    def __init__(self, **node_kwargs):
+        super().__init__('fleet_sim', **node_kwargs)   # node_kwargs: e.g. cli_args in a container
         config = self._read_config(declare(self, SIMULATOR_PARAMETERS))
         self.names = config['vehicles']
         model = LauvModel(load_params(config['vehicle_model_file']))

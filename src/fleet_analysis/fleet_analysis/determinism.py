@@ -14,6 +14,8 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Dict, List, Mapping, Optional
 
+from .topics import STEPPED_SUFFIXES
+
 #: (diagnostic key, what it means) of the wall-clock fallbacks the nodes count.
 FALLBACK_KEYS = {
     'late commands': 'lockstep timeouts (the simulator stepped without a command)',
@@ -69,8 +71,6 @@ def verdict(time_mode: Optional[str], end_complete: Optional[bool], end_missing:
 
 
 # ---------------------------------------------------------------- comparing recordings
-#: Streams that carry a lockstep step, per vehicle (plus the supervisor's /fleet/status).
-STEPPED_SUFFIXES = ('odom', 'water_velocity', 'hand_accel_cmd', 'wrench_cmd', 'hand_state')
 
 
 def recorded_streams(bag_dir) -> Dict[str, List[bytes]]:

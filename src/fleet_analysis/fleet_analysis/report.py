@@ -43,7 +43,7 @@ from auv_model.lauv import euler_from_quat
 from fleet_common import sources
 from fleet_common import validation
 
-from . import determinism, recorded
+from . import determinism, recorded, topics
 from .typestore import default_typestore
 
 #: Time after which the "settled" extras are taken (transients of the first 30 s excluded).
@@ -636,7 +636,9 @@ def determinism_metrics(data: MissionData) -> dict:
     except (KeyError, ValueError):
         steps = None
     if steps is not None:
-        stepped = [f'/{v}/{suffix}' for v in data.vehicles for suffix in determinism.STEPPED_SUFFIXES]
+        recorded = set(_profile_topics(data))
+        stepped = [f'/{v}/{suffix}' for v in data.vehicles for suffix in topics.STEPPED_SUFFIXES
+                   if f'/{v}/{suffix}' in recorded]
         gaps = determinism.missing_steps(data.message_counts, stepped, steps)
     return determinism.verdict(custom.get('time_mode'), end_complete, custom.get('end_missing', '').split(),
                                determinism.fallback_counts(data.diagnostic_values), gaps,
@@ -844,7 +846,19 @@ def _bag_metrics(data: MissionData, m: dict, notes: List[str]) -> None:
     m['messages_lost'] = _int_or_none(data.custom_data.get('messages_lost'))
     expected = [STATUS_TOPIC, OBSTACLES_TOPIC, PATH_TOPIC]
     expected += [f'/{n}/{s}' for n in data.vehicles for s in ('odom', 'hand_state')]
-    m['missing_topics'] = [t for t in expected if not data.message_counts.get(t)]
+    recorded = set(_profile_topics(data))
+    m['record_profile'] = _record_profile(data)
+    m['missing_topics'] = [t for t in expected if t in recorded and not data.message_counts.get(t)]
+
+
+def _record_profile(data: MissionData) -> str:
+    """The bag's record profile (its metadata; a bag of another recorder: 'all')."""
+    profile = data.custom_data.get('record_profile', 'all')
+    return profile if profile in topics.RECORD_PROFILE_TOPICS else 'all'
+
+
+def _profile_topics(data: MissionData) -> List[str]:
+    return topics.mission_topics(data.vehicles, _record_profile(data))
 
 
 # ---------------------------------------------------------------------------------------

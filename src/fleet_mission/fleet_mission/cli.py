@@ -1,7 +1,8 @@
 """fleet_mission: run a scenario through the real multi-process ROS 2 graph, record it, report it.
 
     fleet_mission run SCENARIO.yaml [--out DIR] [--seed N] [--no-record] [--quiet] [--foxglove [PORT]]
-                                    [--network MODE]
+                                    [--network MODE] [--layout per_node|grouped|single]
+                                    [--record-profile all|states|minimal]
     fleet_mission record SCENARIO.yaml --out DIR [--seed N] [--network MODE]
     fleet_mission report RUN_DIR_OR_BAG [--out DIR]
     fleet_mission validate SCENARIO.yaml
@@ -48,9 +49,19 @@ def _prepare_out_dir(out: Path) -> None:
     out.mkdir(parents=True, exist_ok=True)
 
 
+def _overrides(args) -> dict:
+    """The scenario fields the command line sets (--layout, --record-profile)."""
+    overrides = {}
+    if args.layout is not None:
+        overrides['mission.process_layout'] = args.layout
+    if args.record_profile is not None:
+        overrides['mission.record_profile'] = args.record_profile
+    return overrides
+
+
 def run(args) -> int:
     try:
-        scenario = scn.load(args.scenario)
+        scenario = scn.load(args.scenario, _overrides(args))
         if args.seed is not None:
             scenario.data['seed'] = scn.check_seed('--seed', args.seed)
         out = Path(args.out or Path('runs') / scenario.name).resolve()
@@ -305,6 +316,11 @@ def main(argv=None) -> int:
     network_help = ("'local' (default): every DDS socket on the loopback interface; 'multi-host': subnet "
                     'discovery (with your own FASTRTPS_DEFAULT_PROFILES_FILE, if set)')
     p_run.add_argument('--network', choices=NETWORK_MODES, default='local', help=network_help)
+    p_run.add_argument('--layout', choices=scn.PROCESS_LAYOUTS, default=None,
+                       help='how the nodes share processes (overrides mission.process_layout): per_node, '
+                            'grouped or single (every node and the recorder in one process)')
+    p_run.add_argument('--record-profile', choices=scn.RECORD_PROFILES, default=None,
+                       help='what the bag holds (overrides mission.record_profile): all, states or minimal')
     p_run.set_defaults(func=run)
     p_rec = sub.add_parser('record', help='record a mission whose nodes you start by hand (as run records)')
     p_rec.add_argument('scenario')

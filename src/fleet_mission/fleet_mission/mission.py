@@ -37,7 +37,8 @@ from fleet_common import sources as src
 from fleet_common.units import NS_PER_S
 
 from fleet_scenario import scenario as scn
-from fleet_analysis.determinism import STEPPED_SUFFIXES
+from fleet_analysis.topics import STEPPED_SUFFIXES, mission_topics
+from .container import write_manifest
 from .processes import PROFILE_VARIABLES, ManagedProcess, ProcessGroup, reserve_domain_id, ros_environment
 from .timeline import Timeline
 
@@ -50,17 +51,20 @@ STAY_AT_END = ('-p', 'exit_at_end:=false')
 #: Per-vehicle streams of the simulator and the controllers: one message every step, so the
 #: recorder's progress over them (with /clock and /tf) is what holds the lockstep clock.
 PROGRESS_VEHICLE_TOPICS = ('odom', 'water_velocity', 'wrench_cmd', 'hand_state')
+#: The process of the single layout (mission.process_layout: single), as fleet_mission names it.
+CONTAINER = 'fleet_container'
 #: Wall time the recorder may take, after the last step, to hold it on every stream.
 RECORDER_END_TIMEOUT_S = 10.0
 
 
-def vehicle_topics(names: List[str]) -> List[str]:
-    """Every topic a mission records."""
-    topics = ['/clock', '/tf', '/tf_static', '/robot_description', '/obstacles', '/fleet/status',
-              '/fleet/path', '/fleet/markers', '/diagnostics']
-    for name in names:
-        topics += [f'/{name}/{suffix}' for suffix in STEPPED_VEHICLE_TOPICS]
-    return topics
+def vehicle_topics(names: List[str], profile: str = 'all') -> List[str]:
+    """Every topic a mission of these vehicles records with this record profile."""
+    return mission_topics(names, profile)
+
+
+def recorded_topics(scenario: scn.Scenario) -> List[str]:
+    """The topics the scenario's mission records (mission.record_profile)."""
+    return vehicle_topics(scenario.vehicle_names, scenario.data['mission']['record_profile'])
 
 
 def end_stamp_ns(scenario: scn.Scenario) -> int:
@@ -85,33 +89,43 @@ def supervisor_updates_at(scenario: scn.Scenario, t_ns: int) -> bool:
 
 
 def end_topics(scenario: scn.Scenario) -> List[str]:
-    """The streams that carry the last step: the recording is complete when it holds all of them."""
+    """The recorded streams that carry the last step: the recording is complete when it holds all of them."""
     topics = ['/clock', '/tf'] + [f'/{name}/{suffix}' for name in scenario.vehicle_names
                                   for suffix in STEPPED_VEHICLE_TOPICS]
     if supervisor_updates_at(scenario, end_stamp_ns(scenario)):
         topics.append('/fleet/status')
-    return topics
+    recorded = set(recorded_topics(scenario))
+    return [topic for topic in topics if topic in recorded]
 
 
 def progress_topics(scenario: scn.Scenario) -> List[str]:
-    """The streams whose recording holds the simulator's next step (``--progress-topics``)."""
-    return ['/clock', '/tf'] + [f'/{name}/{suffix}' for name in scenario.vehicle_names
-                                for suffix in PROGRESS_VEHICLE_TOPICS]
+    """The recorded streams whose recording holds the simulator's next step (``--progress-topics``)."""
+    recorded = set(recorded_topics(scenario))
+    return [topic for topic in ['/clock', '/tf'] + [f'/{name}/{suffix}' for name in scenario.vehicle_names
+                                                    for suffix in PROGRESS_VEHICLE_TOPICS]
+            if topic in recorded]
 
 
 def recorder_command(scenario: scn.Scenario, bag_dir: Path, seed: int,
                      foxglove_port: Optional[int] = None) -> List[str]:
-    """The recorder of a mission: every topic, the ready handshake, the exact end, the metadata
-    the report reads (``fleet_mission record`` starts the same by hand); with ``foxglove_port``
-    it also serves the live view (fleet_mission.live_view)."""
+    """The recorder process of a mission (``fleet_mission record`` starts the same by hand)."""
+    return [sys.executable, '-m', 'fleet_mission.recorder',
+            *recorder_arguments(scenario, bag_dir, seed, foxglove_port)]
+
+
+def recorder_arguments(scenario: scn.Scenario, bag_dir: Path, seed: int,
+                       foxglove_port: Optional[int] = None) -> List[str]:
+    """The recorder's command line: the profile's topics, the ready handshake, the exact end, the
+    metadata the report reads; with ``foxglove_port`` it also serves the live view
+    (fleet_mission.live_view)."""
     d = scenario.data
-    names = scenario.vehicle_names
-    topics = vehicle_topics(names)
+    topics = recorded_topics(scenario)
     return [
-        sys.executable, '-m', 'fleet_mission.recorder', '--out', str(bag_dir),
+        '--out', str(bag_dir),
         '--meta', f'scenario={scenario.name}', f'd_colav_m={d["supervisor"]["d_colav_m"]}', f'seed={seed}',
         f'time_mode={d["simulation"]["time_mode"]}', f'hand_length_m={d["vehicles"]["hand_length_m"]}',
-        f'state_rate_hz={d["simulation"]["state_rate_hz"]}',
+        f'state_rate_hz={d["simulation"]["state_rate_hz"]}', f'record_profile={d["mission"]["record_profile"]}',
+        f'process_layout={d["mission"]["process_layout"]}',
         # The mission's own timeline in lockstep (stamps are steps); a real-time mission keeps wall time.
         '--log-time', 'sim' if d['simulation']['time_mode'] == 'lockstep' else 'wall',
         '--topics', *topics,
@@ -293,6 +307,7 @@ class MissionRun:
         self.params = self._write_params_files(out / 'params')
         self.reservation = reserve_domain_id()
         self.network = network
+        self.layout = mission['process_layout']
         self.group = ProcessGroup(out / 'logs', ros_environment(self.reservation.domain_id,
                                                                 localhost_only=network == 'local'))
         self.monitor: Optional[Monitor] = None
@@ -319,6 +334,9 @@ class MissionRun:
     # ---------------------------------------------------------------- start
     def start(self) -> None:
         self.monitor = Monitor(self.group.env, watch_diagnostics=self.scenario.data['controller']['strict_sources'])
+        if self.layout == 'single':
+            self._start_container()
+            return
         if self.record:
             self._start_recorder()
         self.group.start_node('nsb_supervisor', 'nsb_controller', 'nsb_supervisor',
@@ -326,11 +344,36 @@ class MissionRun:
         self.expected_nodes['nsb_supervisor'] = src.SUPERVISOR_NODE
         self._start_controllers()
         self._wait_for_graph()
+        self.group.start_node('fleet_sim', 'auv_fleet_sim', 'fleet_sim', self._simulator_args())
+        self.progress.show('starting: simulator', force=True)
+
+    def _start_container(self) -> None:
+        """mission.process_layout 'single': every node, and the recorder, in one fleet_container
+        process on one executor (fleet_mission.container); the same nodes, names and parameters."""
+        controller_args = ['--params-file', str(self.params['controller']), *STAY_AT_END]
+        supervisor_args = ['--params-file', str(self.params['supervisor']), *STAY_AT_END]
+        entries = [{'kind': 'nsb_supervisor', 'ros_args': supervisor_args}]
+        entries += [{'kind': 'hand_position_controller', 'namespace': name, 'ros_args': controller_args}
+                    for name in self.scenario.vehicle_names]
+        entries.append({'kind': 'fleet_sim', 'ros_args': self._simulator_args()})
+        recorder = recorder_arguments(self.scenario, self.out / 'bag', self.seed, self.foxglove_port) \
+            if self.record else None
+        manifest = write_manifest(self.out / 'params' / 'fleet_container.yaml', entries, recorder)
+        self.group.start_node(CONTAINER, 'fleet_mission', 'fleet_container', args=[str(manifest)])
+        if self.record:
+            self.expected_nodes['recorder'] = 'fleet_recorder'
+        self.expected_nodes['nsb_supervisor'] = src.SUPERVISOR_NODE
+        for name in self.scenario.vehicle_names:
+            self.expected_nodes[f'hand_position_controller {name}'] = src.for_vehicle([src.CONTROLLER_NODE], name)[0]
+        self.expected_nodes['fleet_sim'] = src.SIMULATOR_NODE
+        self.progress.show('starting: fleet_container', force=True)
+        self._wait_for_graph()
+
+    def _simulator_args(self) -> List[str]:
         sim_args = ['--params-file', str(self.params['fleet_sim']), *STAY_AT_END]
         if self.record:
             sim_args += ['-p', 'wait_for_recorder:=true']
-        self.group.start_node('fleet_sim', 'auv_fleet_sim', 'fleet_sim', sim_args)
-        self.progress.show('starting: simulator', force=True)
+        return sim_args
 
     def _start_recorder(self) -> None:
         recorder = self.group.start('recorder', recorder_command(self.scenario, self.out / 'bag', self.seed,
@@ -344,7 +387,7 @@ class MissionRun:
             pass        # not root: the default priority
 
     def _start_controllers(self) -> None:
-        per_process = self.scenario.data['vehicles']['controllers_per_process']
+        per_process = self.scenario.data['vehicles']['controllers_per_process'] if self.layout == 'grouped' else 1
         names = self.scenario.vehicle_names
         ros_args = ['--params-file', str(self.params['controller']), *STAY_AT_END]
         for k in range(0, len(names), per_process):
@@ -378,7 +421,7 @@ class MissionRun:
     def _check_processes(self, recorder_may_exit: bool = False) -> None:
         for proc in self.group.processes:
             code = proc.poll()
-            if code is None or (recorder_may_exit and proc.name == 'recorder' and code == 0):
+            if code is None or (recorder_may_exit and proc is self._recorder() and code == 0):
                 continue
             raise MissionFailed('node failed during start-up' if self.monitor is None else 'node died', proc)
 
@@ -431,7 +474,11 @@ class MissionRun:
         return recorder is not None and recorder.poll() == 0
 
     def _recorder(self) -> Optional[ManagedProcess]:
-        return next((p for p in self.group.processes if p.name == 'recorder'), None)
+        """The process that hosts the recorder (the container in the single layout), or None."""
+        if not self.record:
+            return None
+        host = CONTAINER if self.layout == 'single' else 'recorder'
+        return next((p for p in self.group.processes if p.name == host), None)
 
     # ---------------------------------------------------------------- stop
     def stop(self) -> MissionOutcome:

@@ -74,7 +74,7 @@ import struct
 import sys
 import time
 from pathlib import Path
-from typing import Dict, Iterable, List, Mapping, Optional, Sequence, Union
+from typing import Dict, Iterable, List, Mapping, Optional, Sequence, Tuple, Union
 
 import rclpy
 from rclpy.clock import Clock, ClockType
@@ -926,7 +926,7 @@ class BagRecorder(Node):
 # Entry point
 # ---------------------------------------------------------------------------------------
 
-def _parse_args(argv: Sequence[str]) -> argparse.Namespace:
+def parse_command_line(argv: Sequence[str]) -> argparse.Namespace:
     parser = argparse.ArgumentParser(
         prog='python -m fleet_mission.recorder',
         description='Record ROS 2 topics into a rosbag2 bag (MCAP) with raw subscriptions.')
@@ -1002,16 +1002,11 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     from rclpy.utilities import remove_ros_args
 
     full_argv = list(sys.argv if argv is None else ['recorder', *argv])
-    args = _parse_args(remove_ros_args(full_argv)[1:])
+    args = parse_command_line(remove_ros_args(full_argv)[1:])
     if args.recover is not None:
         return _recover_main(args.recover)
-    topics: Dict[str, Optional[str]] = {}
-    if args.all_vehicle_topics is not None:
-        topics.update(vehicle_topics(args.all_vehicle_topics))
-    topics.update(parse_topic_args(args.topics))
-    out = Path(args.out)
-    if out.exists():
-        print(f'recorder: {out} exists already; a bag directory must be new', file=sys.stderr)
+    if Path(args.out).exists():
+        print(f'recorder: {args.out} exists already; a bag directory must be new', file=sys.stderr)
         return 2
 
     stop = {'signal': None}
@@ -1028,9 +1023,7 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     try:
         level = args.log_level or ('info' if sys.stderr.isatty() else 'warn')
         set_logger_level(NODE_NAME, getattr(LoggingSeverity, level.upper()))
-        typestore = build_typestore()
-        live = _start_live_view(args, typestore, topics)
-        recorder = _recorder_from_args(args, out, topics, live, typestore)
+        recorder, live = recorder_from_args(args)
         _spin_until_done(recorder, args.executor, stop)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
@@ -1055,7 +1048,25 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     return code
 
 
-def _recorder_from_args(args: argparse.Namespace, out: Path, topics, live, typestore) -> BagRecorder:
+def recorder_from_args(args: argparse.Namespace, **node_kwargs) -> Tuple[BagRecorder, object]:
+    """The recorder of a parsed command line (``parse_command_line``) and its live view (None
+    without ``--foxglove``); rclpy must be initialized. fleet_container hosts one this way."""
+    topics: Dict[str, Optional[str]] = {}
+    if args.all_vehicle_topics is not None:
+        topics.update(vehicle_topics(args.all_vehicle_topics))
+    topics.update(parse_topic_args(args.topics))
+    typestore = build_typestore()
+    live = _start_live_view(args, typestore, topics)
+    try:
+        return _recorder_from_args(args, Path(args.out), topics, live, typestore, **node_kwargs), live
+    except BaseException:
+        if live is not None:
+            live.close()
+        raise
+
+
+def _recorder_from_args(args: argparse.Namespace, out: Path, topics, live, typestore, **node_kwargs
+                        ) -> BagRecorder:
     return BagRecorder(out, topics, record_all=args.record_all, typestore=typestore,
                        discover=not args.no_discovery, flush_period_s=args.flush_period,
                        compression=args.compression,
@@ -1063,7 +1074,7 @@ def _recorder_from_args(args: argparse.Namespace, out: Path, topics, live, types
                        end_time_s=args.end_time, end_topics=args.end_topics,
                        end_grace_s=args.end_grace, end_timeout_s=args.end_timeout,
                        ready_topics=args.ready_topics, log_time=args.log_time,
-                       progress_topics=args.progress_topics, live=live)
+                       progress_topics=args.progress_topics, live=live, **node_kwargs)
 
 
 def _start_live_view(args: argparse.Namespace, typestore, topics: Mapping[str, Optional[str]]):

@@ -76,6 +76,11 @@ class Field:
     nullable: bool = False
 
 
+#: mission.process_layout and mission.record_profile (fleet_mission run --layout / --record-profile).
+PROCESS_LAYOUTS = ('per_node', 'grouped', 'single')
+RECORD_PROFILES = ('all', 'states', 'minimal')
+
+
 def F(low, high, default, meaning, nullable=False):
     return Field('float', default, meaning, low, high, nullable=nullable)
 
@@ -120,8 +125,8 @@ SCHEMA: Dict[str, Any] = {
         'actuation': P('controller', 'actuation', "actuators: 'moments' (pure moments) or 'fins' "
                        '(fin side forces in plant and controller)'),
         'hand_length_m': P('supervisor', 'hand_length_m', 'hand length h [m] of every vehicle (16)'),
-        'controllers_per_process': Field('int', 1, 'hand-position controller nodes hosted per process',
-                                         1, 100),
+        'controllers_per_process': Field('int', 1, 'hand-position controller nodes hosted per process '
+                                         "(mission.process_layout 'grouped')", 1, 100),
     },
     'initial': {
         'barycenter_ned': Field('vec3', REQUIRED, 'initial barycenter of the hand points [m], world_ned'),
@@ -182,6 +187,16 @@ SCHEMA: Dict[str, Any] = {
         'end_xi': F(-1e9, 1e9, None, 'stop when the path parameter reaches this (null = time limit only)',
                     nullable=True),
         'record': Field('bool', True, 'record a rosbag2 (MCAP) of the mission'),
+        'record_profile': Field('choice', 'all', "what the bag holds: 'all' (every topic), 'states' (the "
+                                "fleet topics and each vehicle's odom, water_velocity and hand_state: no "
+                                "commands, /tf or markers) or 'minimal' (odom, water_velocity, /clock, "
+                                "/fleet/status, /fleet/path, /obstacles, /diagnostics)",
+                                choices=RECORD_PROFILES),
+        'process_layout': Field('choice', 'per_node', "how the nodes share processes: 'per_node' (one "
+                                "process each, as ros2 run starts them), 'grouped' "
+                                "(vehicles.controllers_per_process controllers per process) or 'single' "
+                                '(every node and the recorder in one process on one executor: '
+                                'fleet_container)', choices=PROCESS_LAYOUTS),
         'wall_timeout_s': F(1.0, 1e6, None, 'abort if the mission takes longer than this wall time '
                             '(null = 10 x duration_s + 120)', nullable=True),
     },
@@ -488,6 +503,7 @@ def validate(data: Any, source: Optional[Path] = None) -> Scenario:
     if problems.ok('environment.obstacles'):
         _check_obstacle_rules(checked['environment']['obstacles'], problems)
     _check_rates(checked, problems)
+    _check_layout(checked, problems)
     # The rules below need a complete scenario.
     problems.raise_if_any()
     scenario = Scenario(checked, source, names, model, controller_model)
@@ -501,6 +517,18 @@ def validate(data: Any, source: Optional[Path] = None) -> Scenario:
             _fail('supervisor', str(err))
     problems.raise_if_any()
     return scenario
+
+
+def _check_layout(checked: Mapping[str, Any], problems: _Problems) -> None:
+    """controllers_per_process says how the 'grouped' layout groups; with another it would be ignored."""
+    if not problems.ok('vehicles.controllers_per_process', 'mission.process_layout'):
+        return
+    layout = checked['mission']['process_layout']
+    per_process = checked['vehicles']['controllers_per_process']
+    if per_process != 1 and layout != 'grouped':
+        with problems.collect():
+            _fail('vehicles.controllers_per_process', f'{per_process} controllers per process needs '
+                  f"mission.process_layout: grouped (it is {layout!r})")
 
 
 #: A slot with less speed in hand than this at full thrust is named too.
@@ -559,9 +587,19 @@ def read_yaml_file(path: Path, what: str, error=None):
         raise error(f'{what}: {path} is not valid YAML: {err}') from None
 
 
-def load(path) -> Scenario:
+def load(path, overrides: Optional[Mapping[str, Any]] = None) -> Scenario:
+    """The scenario of a file, with ``overrides`` ({'section.field': value}, e.g. from the command
+    line) set before it is validated, so that they are checked as the file's own fields are."""
     path = Path(path)
-    return validate(read_yaml_file(path, 'scenario'), path.resolve())
+    data = read_yaml_file(path, 'scenario')
+    for dotted, value in (overrides or {}).items():
+        *sections, field = dotted.split('.')
+        target = data
+        for key in sections:
+            target = target.setdefault(key, {}) if isinstance(target, dict) else None
+        if isinstance(target, dict):      # else the file's own section is wrong: validate names it
+            target[field] = value
+    return validate(data, path.resolve())
 
 
 # ------------------------------------------------------------------ node parameters

@@ -45,7 +45,8 @@ SCENARIO = {
     'simulation': {'time_mode': 'realtime', 'physics_rate_hz': 120.0, 'state_rate_hz': 8.0,
                    'lockstep_timeout_s': 1.7, 'obstacle_period_s': 0.7, 'startup_timeout_s': 45.0,
                    'recorder_max_lag_steps': 7},
-    'mission': {'duration_s': 123.05, 'end_xi': 250.0, 'record': False, 'wall_timeout_s': 900.0},
+    'mission': {'duration_s': 123.05, 'end_xi': 250.0, 'record': False, 'wall_timeout_s': 900.0,
+                'process_layout': 'grouped', 'record_profile': 'states'},
 }
 
 # Body origins: hand points minus h (1.3 m) along the heading (90 deg: east, +y).
@@ -120,7 +121,8 @@ NOT_NODE_PARAMETERS = {
     'name': 'output folder and report', 'description': 'free text',
     'vehicles.count': 'via vehicles.names', 'vehicles.controllers_per_process': 'fleet_mission run',
     'mission.end_xi': 'fleet_mission run', 'mission.record': 'fleet_mission run',
-    'mission.wall_timeout_s': 'fleet_mission run',
+    'mission.wall_timeout_s': 'fleet_mission run', 'mission.process_layout': 'fleet_mission run',
+    'mission.record_profile': 'fleet_mission run',
 }
 # Parameters set by the mapping itself rather than by one scenario field (the expected publishers:
 # the suite's node names, as fleet_mission starts the nodes).

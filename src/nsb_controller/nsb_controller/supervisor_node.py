@@ -69,8 +69,8 @@ PATH_MARKER_POINTS = 200
 
 class NsbSupervisorNode(Node):
 
-    def __init__(self):
-        super().__init__('nsb_supervisor')
+    def __init__(self, **node_kwargs):
+        super().__init__('nsb_supervisor', **node_kwargs)   # node_kwargs: e.g. cli_args in a container
         declare(self, SUPERVISOR_PARAMETERS)
         path_type = self.get_parameter('path.type').value
         self.path_specs = path_parameter_specs(path_type)

@@ -79,7 +79,8 @@ def formation_scenario(out_file: Path, n: int, duration_s: float, controllers_pe
         'formation': {'offsets_path': offsets.tolist()},
         'supervisor': {'rate_hz': 10.0, 'd_colav_m': 10.0, 'u_los_mps': 1.0, 'lookahead_m': 15.0},
         'simulation': {'time_mode': 'lockstep', 'physics_rate_hz': 100.0, 'state_rate_hz': 10.0},
-        'mission': {'duration_s': float(duration_s)},
+        'mission': {'duration_s': float(duration_s),
+                    'process_layout': 'grouped' if controllers_per_process > 1 else 'per_node'},
     }
     out_file.parent.mkdir(parents=True, exist_ok=True)
     out_file.write_text(yaml.safe_dump(data, sort_keys=False, default_flow_style=None))

@@ -20,14 +20,14 @@ import numpy as np
 
 from fleet_scenario import scenario as scn
 from ..closed_loop import NS_PER_S, ClosedLoop, StepRecord
-from fleet_analysis.determinism import STEPPED_SUFFIXES
+from fleet_analysis.topics import STEPPED_SUFFIXES
 from fleet_analysis.report import MissionData, ObstacleData, StatusData, VehicleData, compute_metrics, json_safe
 
 #: metrics.json fields that only a recording of the ROS graph has: the wall clock of the graph, the
 #: bag and its storage, and what the bag holds or lost (message counts include /clock, /diagnostics and
 #: /fleet/markers, which the closed loop does not produce). Null in a core run's metrics.
 GRAPH_ONLY_METRICS = ('wall_time_s', 'real_time_factor', 'bag', 'storage', 'message_counts', 'missing_topics',
-                      'messages_lost')
+                      'record_profile', 'messages_lost')
 #: Points of the desired path the supervisor publishes on /fleet/path (figures only).
 PATH_SAMPLES = 400
 
