@@ -30,6 +30,8 @@ DOMAIN_ID_RANGE = range(1, 102)
 _LOCK_DIR = Path(os.environ.get('AUV_FLEET_LOCK_DIR', '/tmp/auv-fleet-domains'))
 #: Fast DDS profile of local missions: every socket on 127.0.0.1 (UDP) or shared memory, unicast discovery.
 LOOPBACK_PROFILE = Path(__file__).resolve().parent / 'dds' / 'loopback_only.xml'
+#: Fast DDS profile of a fleet split across machines when shared memory must be off: UDPv4 only.
+UDP_ONLY_PROFILE = Path(__file__).resolve().parent / 'dds' / 'udp_only.xml'
 #: 'local': this host only, sockets on the loopback interface; 'multi-host': subnet discovery.
 NETWORK_MODES = ('local', 'multi-host')
 PROFILE_VARIABLES = ('FASTRTPS_DEFAULT_PROFILES_FILE', 'FASTDDS_DEFAULT_PROFILES_FILE')  # Fast DDS 2.x, 3.x
