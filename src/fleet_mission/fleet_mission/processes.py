@@ -193,9 +193,10 @@ class ProcessGroup:
         self.processes.append(proc)
         return proc
 
-    def start_node(self, name: str, package: str, executable: str,
-                   ros_args: Sequence[str] = (), args: Sequence[str] = ()) -> ManagedProcess:
-        argv = [find_executable(package, executable), *args]
+    def start_node(self, name: str, package: str, executable: str, ros_args: Sequence[str] = (),
+                   args: Sequence[str] = (), prefix: Sequence[str] = ()) -> ManagedProcess:
+        """``prefix``: a command that runs the node, e.g. ``fleet_mission.netns.in_namespace(ns, [])``."""
+        argv = [*prefix, find_executable(package, executable), *args]
         if ros_args:
             argv += ['--ros-args', *ros_args]
         return self.start(name, argv)
