@@ -26,9 +26,10 @@
         <transport_id>auv_fleet_udp</transport_id>
         <type>UDPv4</type>
         <!-- 4 MiB, not the system default of 208 KiB: the recorder takes every stream of the fleet
-             on one socket, and a default buffer overflowed (62 datagrams dropped in one 40 s
-             lockstep mission of test_two_hosts.py), each drop a stall until the writer repairs it.
-             Linux caps it at net.core.rmem_max (raise that on each machine if it is lower). -->
+             on one socket, and default buffers overflowed (62 datagrams dropped topside,
+             RcvbufErrors, in one 40 s lockstep mission of test_two_hosts.py; none in six runs with
+             4 MiB), each drop a stall until the writer repairs it. Linux caps it at
+             net.core.rmem_max (raise that on each machine if it is lower). -->
         <receiveBufferSize>4194304</receiveBufferSize>
       </transport_descriptor>
     </transport_descriptors>
