@@ -2,7 +2,7 @@
 # (d_COLAV = 10 m, so the slots keep 5 m more than COLAV needs). The slots and the start are
 # generated (formation.pattern); the hand points start in their slots, the barycenter 10 m
 # beside the path, so the whole fleet first converges onto it. No obstacles. The controllers
-# run 50 to a process (4 processes, not 200). Run it with
+# run 50 to a process (layout 'grouped': 4 processes, not 200). Run it with
 # `make mission SCENARIO=config/scenarios/fleet_200.yaml`.
 name: fleet_200
 description: >-
@@ -45,3 +45,4 @@ simulation:
   lockstep_timeout_s: 30.0
 mission:
   duration_s: 30.0
+  process_layout: grouped        # vehicles.controllers_per_process controllers in each process
