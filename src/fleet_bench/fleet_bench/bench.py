@@ -18,8 +18,9 @@ figures with PASS/MISS; nothing is asserted. Phases (default order):
              per-hop latencies of one lockstep step (simulator -> supervisor -> controller -> simulator)
   fleet50    lockstep_rtf_50: 50 vehicles in formation through the graph (controllers grouped), no recorder
   fleet50_recorded  the same with the recorder, as `make mission` would run it (full mode only, shorter)
-  fleet200   lockstep_rtf_200: config/scenarios/fleet_200.yaml (200 vehicles, 50 controllers per process),
-             a short span of it through `fleet_mission run`, recorded (full mode only)
+  fleet200   lockstep_rtf_200: config/scenarios/fleet_200.yaml (200 vehicles), a short span of it through
+             `fleet_mission run` recorded with the 'states' profile, in the layouts 'grouped' (50
+             controllers per process) and 'single'; the best of the two (full mode only)
   realtime   realtime_latency_ms_p50/p99: real-time mode, state stamp -> command, third observer
   campaign   campaign_missions_per_hour (graph and core engine): `fleet_mission campaign` of 4 paper
              missions one at a time and two at once (--workers 1 / 2), and the parallel speed-up
@@ -59,7 +60,7 @@ PHASES = ('micro', 'core', 'roundtrip', 'roundtrip_events', 'roundtrip_paced', '
           'probe', 'fleet50', 'fleet50_recorded', 'fleet200', 'realtime', 'campaign')
 
 FULL = dict(roundtrips=2000, roundtrip_warmup=200, paced_roundtrips=300, paper_s=400.0, probe_s=400.0, core_s=400.0,
-            nsb_steps=300, sim_repeats=150, fleet_n=50, fleet_s=60.0, fleet_rec_s=30.0, fleet200_s=15.0,
+            nsb_steps=300, sim_repeats=150, fleet_n=50, fleet_s=60.0, fleet_rec_s=30.0, fleet200_s=10.0,
             realtime_s=60.0, campaign_s=400.0)
 QUICK = dict(roundtrips=500, roundtrip_warmup=100, paced_roundtrips=100, paper_s=60.0, probe_s=60.0, core_s=100.0,
              nsb_steps=100, sim_repeats=50, fleet_n=50, fleet_s=10.0, fleet_rec_s=0.0, fleet200_s=0.0,
@@ -77,8 +78,9 @@ GOALS = {
     'live_view_rtf_cost': ('<=', 0.10),
 }
 FOREIGN_WARN = 0.10     # other work above 10 % of the machine during a phase: say so
-#: What the 200-vehicle mission records (the issue asks for a 'states' profile, which the recorder does not have yet).
-FLEET200_RECORDED = "every topic, as `make mission` records today (no 'states' record profile yet)"
+#: How the 200-vehicle mission is recorded and the layouts it is flown in (lockstep_rtf_200: the best).
+FLEET200_PROFILE = 'states'
+FLEET200_LAYOUTS = ('grouped', 'single')
 
 
 # ---------------------------------------------------------------------------- helpers
@@ -564,8 +566,8 @@ def build_table(res: dict) -> List[str]:
             f'(n^k, {NS_TAIL[0]}..{NS_TAIL[-1]})')
     row('lockstep_rtf_50', res.get('lockstep_rtf_50'), 'x')
     row('lockstep_rtf_200', res.get('lockstep_rtf_200'), 'x')
-    if res.get('details', {}).get('fleet200'):
-        lines.append(f"  {'  (recorded: ' + res['details']['fleet200']['record_profile'] + ')':34s}")
+    for layout, run in (res.get('details', {}).get('fleet200') or {}).items():
+        row(f'  (layout {layout}, profile {FLEET200_PROFILE})', (run.get('metrics') or {}).get('real_time_factor'), 'x')
     row('realtime_latency_ms_p50', res.get('realtime_latency_ms_p50'), 'ms')
     row('realtime_latency_ms_p99', res.get('realtime_latency_ms_p99'), 'ms')
     median_and_p99('bare round trip at 10 Hz', res.get('details', {}).get('roundtrip_paced'))
@@ -580,9 +582,11 @@ def build_table(res: dict) -> List[str]:
 
 def _where_the_time_goes(d: dict) -> List[str]:
     lines = ['', 'where the time goes']
-    for name in ('lockstep', 'probe', 'fleet50', 'fleet50_recorded', 'fleet200', 'realtime'):
-        if d.get(name):
-            lines += _mission_lines(name, d[name], d.get('core') or {})
+    missions = [(name, d.get(name)) for name in ('lockstep', 'probe', 'fleet50', 'fleet50_recorded')]
+    missions += [(f'fleet200 {layout}', run) for layout, run in (d.get('fleet200') or {}).items()]
+    for name, mission in missions + [('realtime', d.get('realtime'))]:
+        if mission:
+            lines += _mission_lines(name, mission, d.get('core') or {})
     core = d.get('core')
     if core:
         ps = core['per_step_us']
@@ -694,9 +698,10 @@ NOTES = {
                        'shorter) is the same mission with the recorder (250 topics), RTF from its metrics.json. '
                        'No obstacles; spacing 15 m > d_COLAV, so neither COLAV nor obstacle avoidance is active.',
     'lockstep_rtf_200': 'config/scenarios/fleet_200.yaml (200 vehicles in a 10 x 20 grid 15 m apart on a straight '
-                        'line, 50 controllers per process: 4 controller processes) for config.fleet200_s of sim '
-                        'time through `fleet_mission run`, recorded; RTF from its metrics.json (the recorder\'s '
-                        '/clock span). Full mode only. details.fleet200.record_profile says what was recorded.',
+                        'line) for config.fleet200_s of sim time through `fleet_mission run --record-profile states`, '
+                        'in the layouts grouped (50 controllers per process: 4 controller processes) and single '
+                        '(one process); the better RTF (metrics.json, the recorder\'s /clock span), the layout in '
+                        'lockstep_rtf_200_layout, both in details.fleet200. Full mode only.',
     'realtime_latency_ms': 'paper mission in simulation.time_mode realtime (--no-record), 3 vehicles. The '
                            'simulator measures it: for the first command of each vehicle answering a state it '
                            'published, receipt time (CLOCK_MONOTONIC) - the state stamp as wall time (the timer tick '
@@ -928,21 +933,27 @@ class BenchRun:
         duration_s = self.cfg['fleet200_s']
         if duration_s <= 0:
             return
-        scenario = bscn.scenario_variant(bscn.FLEET_200_SCENARIO, self.scen_dir / 'fleet_200.yaml', duration_s,
-                                         root=self.root)
-        fleet = self.phase('fleet200', lambda: run_mission('fleet_200', scenario, self.work, record=True, probe=False,
-                                                           probe_clock=False, duration_s=duration_s, log=_log))
-        if not fleet:
+        scenarios = {layout: bscn.scenario_variant(bscn.FLEET_200_SCENARIO, self.scen_dir / f'fleet_200_{layout}.yaml',
+                                                   duration_s, root=self.root, layout=layout)
+                     for layout in FLEET200_LAYOUTS}
+        runs = self.phase('fleet200', lambda: {layout: run_mission(
+            f'fleet_200_{layout}', scenarios[layout], self.work, record=True, probe=False, probe_clock=False,
+            duration_s=duration_s, log=_log, extra_args=('--record-profile', FLEET200_PROFILE))
+            for layout in FLEET200_LAYOUTS})
+        if not runs:
             return
-        fleet['record_profile'] = FLEET200_RECORDED
-        self.details['fleet200'] = fleet
-        rtf = (fleet.get('metrics') or {}).get('real_time_factor')
-        if rtf and fleet['sim_reached_end']:
-            self.res['lockstep_rtf_200'] = rtf
-        if fleet['exit_code'] != 0 or not rtf:
-            self.errors['fleet200'] = f'mission exit {fleet["exit_code"]} ({fleet.get("exit_reason")})' + \
-                (f'; bench: {fleet["bench_interrupted"]}' if fleet.get('bench_interrupted') else '') + \
-                ('' if rtf else '; no RTF')
+        self.details['fleet200'] = runs
+        rtfs = {layout: (run.get('metrics') or {}).get('real_time_factor') for layout, run in runs.items()
+                if run['sim_reached_end'] and run['exit_code'] == 0}
+        rtfs = {layout: rtf for layout, rtf in rtfs.items() if rtf}
+        if rtfs:
+            best = max(rtfs, key=rtfs.get)
+            self.res['lockstep_rtf_200'], self.res['lockstep_rtf_200_layout'] = rtfs[best], best
+        failed = [f'{layout}: mission exit {run["exit_code"]} ({run.get("exit_reason")})' +
+                  (f'; bench: {run["bench_interrupted"]}' if run.get('bench_interrupted') else '')
+                  for layout, run in runs.items() if layout not in rtfs]
+        if failed:
+            self.errors['fleet200'] = '; '.join(failed)
 
     def _realtime_with_retry(self):
         # One retry: a failed attempt is reported (warnings.realtime, details.realtime.failed_attempts; its

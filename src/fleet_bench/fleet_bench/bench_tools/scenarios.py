@@ -29,9 +29,9 @@ FLEET_200_SCENARIO = Path('config/scenarios/fleet_200.yaml')
 
 
 def scenario_variant(source: Path, out_file: Path, duration_s: float, time_mode: str = 'lockstep',
-                     record: Optional[bool] = None, root: Optional[Path] = None) -> Path:
-    """A copy of a shipped scenario (relative to the repository) with another duration / time mode
-    (vehicle model made absolute)."""
+                     record: Optional[bool] = None, root: Optional[Path] = None, layout: Optional[str] = None) -> Path:
+    """A copy of a shipped scenario (relative to the repository) with another duration / time mode /
+    process layout (one controller per process unless 'grouped'; vehicle model made absolute)."""
     root = root or repo_root()
     src = root / source
     data = yaml.safe_load(src.read_text())
@@ -43,6 +43,10 @@ def scenario_variant(source: Path, out_file: Path, duration_s: float, time_mode:
     data.setdefault('simulation', {})['time_mode'] = time_mode
     if record is not None:
         data['mission']['record'] = bool(record)
+    if layout is not None:
+        data['mission']['process_layout'] = layout
+        if layout != 'grouped':
+            data['vehicles']['controllers_per_process'] = 1
     out_file.parent.mkdir(parents=True, exist_ok=True)
     out_file.write_text(yaml.safe_dump(data, sort_keys=False))
     return out_file
