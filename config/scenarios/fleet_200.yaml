@@ -1,9 +1,11 @@
 # 200 LAUVs in a grid formation on a straight line: 10 rows of 20 across the track, 15 m apart
 # (d_COLAV = 10 m, so the slots keep 5 m more than COLAV needs). The slots and the start are
 # generated (formation.pattern); the hand points start in their slots, the barycenter 10 m
-# beside the path, so the whole fleet first converges onto it. No obstacles. The controllers
-# run 50 to a process (layout 'grouped': 4 processes, not 200). Run it with
-# `make mission SCENARIO=config/scenarios/fleet_200.yaml`.
+# beside the path, so the whole fleet first converges onto it. No obstacles. Every node and the
+# recorder run in one process (layout 'single', not 203 processes) and the bag holds the states
+# (profile 'states': a recorder of every topic takes ~1000 messages a step and falls behind on
+# 2 cores). Run it with `make mission SCENARIO=config/scenarios/fleet_200.yaml`; `--layout grouped`
+# needs vehicles.controllers_per_process (50: 4 controller processes).
 name: fleet_200
 description: >-
   200 LAUVs, straight path, 10 x 20 grid formation 15 m apart, no obstacles, light current.
@@ -12,7 +14,6 @@ vehicles:
   model: ../vehicles/lauv_nominal.yaml
   actuation: moments
   hand_length_m: 1.0
-  controllers_per_process: 50
 initial:
   barycenter_ned: [0.0, 0.0, 20.0]
   # hand_offsets_ned left out: the slots turned to the heading (everyone starts in its slot)
@@ -45,4 +46,5 @@ simulation:
   lockstep_timeout_s: 30.0
 mission:
   duration_s: 30.0
-  process_layout: grouped        # vehicles.controllers_per_process controllers in each process
+  process_layout: single
+  record_profile: states

@@ -81,6 +81,7 @@ FOREIGN_WARN = 0.10     # other work above 10 % of the machine during a phase: s
 #: How the 200-vehicle mission is recorded and the layouts it is flown in (lockstep_rtf_200: the best).
 FLEET200_PROFILE = 'states'
 FLEET200_LAYOUTS = ('grouped', 'single')
+FLEET200_CONTROLLERS_PER_PROCESS = 50          # grouped: 4 controller processes
 
 
 # ---------------------------------------------------------------------------- helpers
@@ -934,7 +935,8 @@ class BenchRun:
         if duration_s <= 0:
             return
         scenarios = {layout: bscn.scenario_variant(bscn.FLEET_200_SCENARIO, self.scen_dir / f'fleet_200_{layout}.yaml',
-                                                   duration_s, root=self.root, layout=layout)
+                                                   duration_s, root=self.root, layout=layout,
+                                                   controllers_per_process=FLEET200_CONTROLLERS_PER_PROCESS)
                      for layout in FLEET200_LAYOUTS}
         runs = self.phase('fleet200', lambda: {layout: run_mission(
             f'fleet_200_{layout}', scenarios[layout], self.work, record=True, probe=False, probe_clock=False,

@@ -97,5 +97,5 @@ def test_the_shipped_200_vehicle_scenario():
     assert formation.min_pair_distance(slots) >= d_colav + 4.0
     np.testing.assert_allclose(sc.initial_hand_positions(), np.asarray(d['initial']['barycenter_ned']) +
                                formation.hand_offsets_at_heading(slots, d['initial']['heading_deg']))
-    assert not d['environment']['obstacles'] and d['vehicles']['controllers_per_process'] > 1
+    assert not d['environment']['obstacles'] and d['mission']['process_layout'] == 'single'
     assert scn.feasibility_warnings(sc) == []

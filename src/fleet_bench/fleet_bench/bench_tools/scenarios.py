@@ -29,9 +29,10 @@ FLEET_200_SCENARIO = Path('config/scenarios/fleet_200.yaml')
 
 
 def scenario_variant(source: Path, out_file: Path, duration_s: float, time_mode: str = 'lockstep',
-                     record: Optional[bool] = None, root: Optional[Path] = None, layout: Optional[str] = None) -> Path:
+                     record: Optional[bool] = None, root: Optional[Path] = None, layout: Optional[str] = None,
+                     controllers_per_process: int = 1) -> Path:
     """A copy of a shipped scenario (relative to the repository) with another duration / time mode /
-    process layout (one controller per process unless 'grouped'; vehicle model made absolute)."""
+    process layout (controllers_per_process with 'grouped', else one; vehicle model made absolute)."""
     root = root or repo_root()
     src = root / source
     data = yaml.safe_load(src.read_text())
@@ -45,8 +46,7 @@ def scenario_variant(source: Path, out_file: Path, duration_s: float, time_mode:
         data['mission']['record'] = bool(record)
     if layout is not None:
         data['mission']['process_layout'] = layout
-        if layout != 'grouped':
-            data['vehicles']['controllers_per_process'] = 1
+        data['vehicles']['controllers_per_process'] = int(controllers_per_process) if layout == 'grouped' else 1
     out_file.parent.mkdir(parents=True, exist_ok=True)
     out_file.write_text(yaml.safe_dump(data, sort_keys=False))
     return out_file
