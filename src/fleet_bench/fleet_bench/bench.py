@@ -51,8 +51,11 @@ from .bench_tools import scenarios as bscn
 from fleet_mission.processes import ProcessGroup, find_executable, reserve_domain_id, ros_environment
 
 NS = (3, 10, 30, 50)
-PHASES = ('micro', 'core', 'roundtrip', 'roundtrip_events', 'roundtrip_paced', 'lockstep', 'live_view', 'determinism',
-          'probe', 'fleet50', 'fleet50_recorded', 'realtime', 'campaign')
+PHASES = ('micro', 'core', 'roundtrip', 'roundtrip_events', 'roundtrip_paced', 'lockstep', 'lockstep_single',
+          'live_view', 'determinism', 'probe', 'fleet50', 'fleet50_recorded', 'realtime', 'realtime_grouped',
+          'realtime_single', 'campaign')
+#: The layouts the real-time latency is measured in (phase name suffix -> mission.process_layout).
+REALTIME_LAYOUTS = {'': 'per_node', '_grouped': 'grouped', '_single': 'single'}
 
 FULL = dict(roundtrips=2000, roundtrip_warmup=200, paced_roundtrips=300, paper_s=400.0, probe_s=400.0, core_s=400.0,
             nsb_steps=300, sim_repeats=150, fleet_n=50, fleet_s=60.0, fleet_rec_s=30.0, realtime_s=60.0,
@@ -63,12 +66,14 @@ QUICK = dict(roundtrips=500, roundtrip_warmup=100, paced_roundtrips=100, paper_s
 
 # Goals (printed, never asserted).
 GOALS = {
-    'lockstep_rtf': ('>=', 20.0),
+    'lockstep_rtf': ('>=', 25.0),
+    'lockstep_rtf_single': ('>=', 50.0),
     'graph_overhead_ratio': ('<=', 2.0),
     'nsb_step_us[50]': ('<=', 2000.0),
     'nsb_growth_exponent': ('<=', 2.2),     # "~n^2 or better": 2 plus a little fitting slack
     'lockstep_rtf_50': ('>=', 1.0),
     'realtime_latency_ms_p99': ('<=', 5.0),
+    'realtime_latency_ms_p99_best': ('<=', 5.0),
     'live_view_rtf_cost': ('<=', 0.10),
 }
 FOREIGN_WARN = 0.10     # other work above 10 % of the machine during a phase: say so
@@ -284,7 +289,7 @@ def _summary(values: List[float]) -> Optional[dict]:
 
 
 def _supervise(cli: subprocess.Popen, watcher: procwatch.TreeWatcher, duration_s: float, name: str, log,
-               after_end_s: float = 120.0, stall_s: float = 30.0) -> Optional[str]:
+               after_end_s: float = 120.0, stall_s: float = 30.0, sim_label: str = 'fleet_sim') -> Optional[str]:
     """Wait for ``fleet_mission run``; interrupt it (SIGINT: it still writes its outputs) when it hangs.
 
     Hang = the simulator's CPU time stands still for ``stall_s`` between its start and end log lines
@@ -298,7 +303,7 @@ def _supervise(cli: subprocess.Popen, watcher: procwatch.TreeWatcher, duration_s
         now = time.monotonic()
         snaps = watcher.snapshots
         sim_cpu = sum(v for pid, v in list(watcher.last_cpu.items())
-                      if watcher.labels.get(pid, '').startswith('fleet_sim'))
+                      if watcher.labels.get(pid, '').startswith(sim_label))
         if sim_cpu != last_cpu:
             last_cpu, last_change = sim_cpu, now
         if 'sim_ended' in snaps and now - snaps['sim_ended']['wall'] > after_end_s:
@@ -320,8 +325,9 @@ def _supervise(cli: subprocess.Popen, watcher: procwatch.TreeWatcher, duration_s
 
 
 def run_mission(name: str, scenario_file: Path, work: Path, record: bool, probe: bool, probe_clock: bool,
-                duration_s: float, log, extra_args=()) -> dict:
-    """``fleet_mission run`` as a subprocess, watched from /proc, optionally with the latency probe."""
+                duration_s: float, log, extra_args=(), layout: str = 'per_node') -> dict:
+    """``fleet_mission run`` as a subprocess, watched from /proc, optionally with the latency probe;
+    ``layout`` 'single' runs it in one fleet_container (``--layout single``), whose log the simulator's is."""
     mission_dir = work / 'missions' / name
     if mission_dir.exists():
         shutil.rmtree(mission_dir)   # ours; the cli recreates it (and the log triggers must not see old logs)
@@ -329,7 +335,8 @@ def run_mission(name: str, scenario_file: Path, work: Path, record: bool, probe:
     argv = [fleet_mission_executable(), 'run', str(scenario_file), '--out', str(mission_dir), '--quiet']
     if not record:
         argv.append('--no-record')
-    argv += list(extra_args)
+    argv += list(extra_args) + (['--layout', layout] if layout == 'single' else [])
+    sim_process = 'fleet_container' if layout == 'single' else 'fleet_sim'
     cli_log = work / f'{name}.cli.log'
     probe_file = work / f'{name}.probe.json'
     if probe_file.exists():
@@ -345,7 +352,7 @@ def run_mission(name: str, scenario_file: Path, work: Path, record: bool, probe:
         group.start('latency_probe', cmd)
         probe_group['g'] = group
 
-    sim_log = mission_dir / 'logs' / 'fleet_sim.log'
+    sim_log = mission_dir / 'logs' / f'{sim_process}.log'
     t0 = time.monotonic()
     with open(cli_log, 'wb') as fh:
         cli = subprocess.Popen(argv, stdout=fh, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
@@ -355,7 +362,7 @@ def run_mission(name: str, scenario_file: Path, work: Path, record: bool, probe:
     watcher.start()
     interrupted = None
     try:
-        interrupted = _supervise(cli, watcher, duration_s, name, log)
+        interrupted = _supervise(cli, watcher, duration_s, name, log, sim_label=sim_process)
     except KeyboardInterrupt:
         cli.send_signal(signal.SIGINT)
         cli.wait(60.0)
@@ -525,6 +532,7 @@ def build_table(res: dict) -> List[str]:
     median_and_p99('EventsExecutor', res.get('details', {}).get('roundtrip_events'))
     row('lockstep_rtf', res.get('lockstep_rtf'), 'x')
     row('lockstep_step_ms', res.get('lockstep_step_ms'), 'ms')
+    row('lockstep_rtf_single', res.get('lockstep_rtf_single'), 'x')
     row('live_view_rtf_cost', res.get('live_view_rtf_cost'), '')
     row('  (live view, per message, no client)', res.get('live_view_log_us'), 'us CPU')
     row('  (live view share of the step CPU)', res.get('live_view_cpu_share'), '')
@@ -557,6 +565,13 @@ def build_table(res: dict) -> List[str]:
     row('lockstep_rtf_50', res.get('lockstep_rtf_50'), 'x')
     row('realtime_latency_ms_p50', res.get('realtime_latency_ms_p50'), 'ms')
     row('realtime_latency_ms_p99', res.get('realtime_latency_ms_p99'), 'ms')
+    for suffix in REALTIME_LAYOUTS:
+        if suffix:
+            row(f'realtime_latency_ms_p50{suffix}', res.get(f'realtime_latency_ms_p50{suffix}'), 'ms')
+            row(f'realtime_latency_ms_p99{suffix}', res.get(f'realtime_latency_ms_p99{suffix}'), 'ms')
+    row('realtime_latency_ms_p99_best', res.get('realtime_latency_ms_p99_best'), 'ms')
+    if res.get('realtime_best_layout'):
+        lines[-1] += f" ({res['realtime_best_layout']})"
     median_and_p99('bare round trip at 10 Hz', res.get('details', {}).get('roundtrip_paced'))
     for engine in ('graph', 'core'):
         row(f'campaign_missions_per_hour[{engine}]', (res.get('campaign_missions_per_hour') or {}).get(engine), '/h')
@@ -569,7 +584,8 @@ def build_table(res: dict) -> List[str]:
 
 def _where_the_time_goes(d: dict) -> List[str]:
     lines = ['', 'where the time goes']
-    for name in ('lockstep', 'probe', 'fleet50', 'fleet50_recorded', 'realtime'):
+    for name in ('lockstep', 'lockstep_single', 'probe', 'fleet50', 'fleet50_recorded',
+                 *(f'realtime{suffix}' for suffix in REALTIME_LAYOUTS)):
         if d.get(name):
             lines += _mission_lines(name, d[name], d.get('core') or {})
     core = d.get('core')
@@ -608,7 +624,7 @@ def _mission_lines(name: str, mission: dict, core: dict) -> List[str]:
         lines.append(f'    mission used {100 * cpu["machine_share_used_by_mission"]:.0f} % of the machine; '
                      f'other work {100 * cpu["foreign_share"]:.0f} %')
     lat = mission.get('latency') or {}
-    keys = ('odom_to_mu_ms', 'odom_to_wrench_ms') if name == 'realtime' else \
+    keys = ('odom_to_mu_ms', 'odom_to_wrench_ms') if name.startswith('realtime') else \
         ('odom_to_mu_ms', 'mu_to_wrench_ms', 'wrench_to_next_odom_ms', 'odom_to_wrench_ms')
     hops = [(k, lat.get(k)) for k in keys]
     hops = [f'{k[:-3]} p50 {v["p50"]:.2f} / p99 {v["p99"]:.2f} ms' for k, v in hops if v]
@@ -765,8 +781,9 @@ class BenchRun:
         return value
 
     def run(self) -> int:
-        for step in (self.micro, self.core, self.roundtrips, self.lockstep, self.live_view, self.determinism,
-                     self.probe, self.fleet50, self.fleet50_recorded, self.realtime, self.campaign):
+        for step in (self.micro, self.core, self.roundtrips, self.lockstep, self.lockstep_single, self.live_view,
+                     self.determinism, self.probe, self.fleet50, self.fleet50_recorded, self.realtime,
+                     self.realtime_layouts, self.campaign):
             step()
         return self.finish()
 
@@ -830,6 +847,25 @@ class BenchRun:
             self.errors['lockstep'] = f'mission exit {lock["exit_code"]} ({lock.get("exit_reason")})' + \
                 (f'; bench: {lock["bench_interrupted"]}' if lock.get('bench_interrupted') else '') + \
                 ('' if rtf else '; no RTF')
+
+    def lockstep_single(self):
+        """The lockstep phase's mission, recorded, with every node in one fleet_container."""
+        paper_s = self.cfg['paper_s']
+        single = self.phase('lockstep_single', lambda: run_mission(
+            'paper_lockstep_single', self._paper('paper_lockstep', paper_s), self.work, record=True,
+            probe=False, probe_clock=False, duration_s=paper_s, log=_log, layout='single'))
+        if not single:
+            return
+        self.details['lockstep_single'] = single
+        rtf = (single.get('metrics') or {}).get('real_time_factor')
+        if rtf and single['sim_reached_end']:
+            self.res['lockstep_rtf_single'] = rtf
+        if single['exit_code'] != 0 or not rtf:
+            self.errors['lockstep_single'] = f'mission exit {single["exit_code"]} ({single.get("exit_reason")})'
+        elif self.lock and self.lock.get('metrics') and single['metrics'] != {
+                **self.lock['metrics'], 'wall_time_s': single['metrics']['wall_time_s'],
+                'real_time_factor': rtf}:
+            self.errors['lockstep_single'] = 'the single layout gave other metrics than the per-node one'
 
     def live_view(self):
         live = self.phase('live_view', lambda: run_live_view(self.cfg, self.scen_dir, self.work, self.root, _log))
@@ -906,15 +942,18 @@ class BenchRun:
                 self.warnings['fleet50_recorded'] = f'mission exit {fleet_rec["exit_code"]} ' \
                                                     f'({fleet_rec.get("exit_reason")})'
 
-    def _realtime_with_retry(self):
+    def _realtime_with_retry(self, suffix: str = ''):
         # One retry: a failed attempt is reported (warnings.realtime, details.realtime.failed_attempts; its
         # logs stay in work/missions/paper_realtime), not hidden.
         failed = []
         realtime_s = self.cfg['realtime_s']
+        layout = REALTIME_LAYOUTS[suffix]
+        scenario = bscn.paper_variant(self.scen_dir / f'paper_realtime{suffix}.yaml', realtime_s, 'realtime',
+                                      root=self.root, process_layout=layout)
         for attempt in range(2):
-            r = run_mission('paper_realtime' + ('_retry' if attempt else ''),
-                            self._paper('paper_realtime', realtime_s, 'realtime'), self.work, record=False,
-                            probe=True, probe_clock=False, duration_s=realtime_s, log=_log)
+            r = run_mission(f'paper_realtime{suffix}' + ('_retry' if attempt else ''), scenario, self.work,
+                            record=False, probe=True, probe_clock=False, duration_s=realtime_s, log=_log,
+                            layout=layout)
             if r['exit_code'] == 0 and r.get('sim_reached_end'):
                 break
             failed.append({k: r.get(k) for k in ('exit_code', 'exit_reason', 'bench_interrupted', 'cli_log_tail')})
@@ -922,21 +961,35 @@ class BenchRun:
         r['failed_attempts'] = failed
         return r
 
-    def realtime(self):
-        real = self.phase('realtime', self._realtime_with_retry)
+    def realtime(self, suffix: str = ''):
+        """The real-time paper mission in one layout (REALTIME_LAYOUTS): state stamp -> command."""
+        name = f'realtime{suffix}'
+        real = self.phase(name, lambda: self._realtime_with_retry(suffix))
         if not real:
             return
-        self.details['realtime'] = real
+        self.details[name] = real
         lat = real.get('sim_command_latency')
         if real['failed_attempts']:
-            self.warnings['realtime'] = f'{len(real["failed_attempts"])} failed attempt(s): ' + \
+            self.warnings[name] = f'{len(real["failed_attempts"])} failed attempt(s): ' + \
                 '; '.join(str(f.get('exit_reason')) for f in real['failed_attempts'])
         if lat and real['exit_code'] == 0:
-            self.res['realtime_latency_ms_p50'] = lat['p50']
-            self.res['realtime_latency_ms_p99'] = lat['p99']
+            self.res[f'realtime_latency_ms_p50{suffix}'] = lat['p50']
+            self.res[f'realtime_latency_ms_p99{suffix}'] = lat['p99']
         elif not lat:
-            self.errors['realtime'] = (self.errors.get('realtime', '') + f'; no latency samples (mission exit '
-                                       f'{real["exit_code"]}, {real.get("exit_reason")})').lstrip('; ')
+            self.errors[name] = (self.errors.get(name, '') + f'; no latency samples (mission exit '
+                                 f'{real["exit_code"]}, {real.get("exit_reason")})').lstrip('; ')
+
+    def realtime_layouts(self):
+        """The other layouts' real-time latency, and the best of all layouts measured."""
+        for suffix in REALTIME_LAYOUTS:
+            if suffix:
+                self.realtime(suffix)
+        measured = {REALTIME_LAYOUTS[s]: self.res[f'realtime_latency_ms_p99{s}'] for s in REALTIME_LAYOUTS
+                    if self.res.get(f'realtime_latency_ms_p99{s}') is not None}
+        if measured:
+            best = min(measured, key=measured.get)
+            self.res['realtime_latency_ms_p99_best'] = measured[best]
+            self.res['realtime_best_layout'] = best
 
     def campaign(self):
         camp = self.phase('campaign', lambda: run_campaign_bench(self.root / bscn.PAPER_SCENARIO,

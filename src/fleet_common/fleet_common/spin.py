@@ -7,6 +7,7 @@ collapses under this load on 2 cores; it is not offered.)
 """
 from __future__ import annotations
 
+import contextlib
 import os
 import re
 import sys
@@ -45,36 +46,47 @@ def _linger(executor) -> None:
         executor.spin_once(timeout_sec=0.05)
 
 
+@contextlib.contextmanager
+def profiled(nodes):
+    """cProfile the block (the process's callbacks) when AUV_FLEET_PROFILE_DIR is set, into
+    <dir>/<node names>.<pid>.prof. AUV_FLEET_PROFILE_CLOCK=cpu counts CPU time (what the nodes
+    cost the machine) instead of wall time (which, on a busy machine, includes waiting)."""
+    profile_dir = os.environ.get('AUV_FLEET_PROFILE_DIR')
+    if not profile_dir:
+        yield
+        return
+    import cProfile
+    import time
+    cpu_clock = os.environ.get('AUV_FLEET_PROFILE_CLOCK', 'wall') == 'cpu'
+    profiler = cProfile.Profile(time.thread_time) if cpu_clock else cProfile.Profile()
+    profiler.enable()
+    try:
+        yield
+    finally:
+        profiler.disable()
+        os.makedirs(profile_dir, exist_ok=True)
+        name = '_'.join(node.get_fully_qualified_name().strip('/').replace('/', '.') for node in nodes)
+        if len(name) > 120:
+            name = f'{len(nodes)}_nodes'
+        profiler.dump_stats(os.path.join(profile_dir, f'{name or "node"}.{os.getpid()}.prof'))
+
+
 def spin(nodes, executor=None) -> None:
     """Spin until Ctrl-C / SIGTERM / shutdown, or until every node is done; returns normally then."""
     executor = executor or make_executor()
     for node in nodes:
         executor.add_node(node)
-    profile_dir = os.environ.get('AUV_FLEET_PROFILE_DIR')
-    profiler = None
-    if profile_dir:  # cProfile the callbacks of this process (AUV_FLEET_PROFILE_DIR=/tmp/prof)
-        import cProfile
-        import time
-        # AUV_FLEET_PROFILE_CLOCK=cpu counts CPU time (what the node costs the machine) instead of
-        # wall time (which, on a busy machine, includes waiting while other processes run).
-        cpu_clock = os.environ.get('AUV_FLEET_PROFILE_CLOCK', 'wall') == 'cpu'
-        profiler = cProfile.Profile(time.thread_time) if cpu_clock else cProfile.Profile()
-        profiler.enable()
     try:
-        # spin() of the EventsExecutor does not return on shutdown (rclpy 7): loop on spin_once.
-        while rclpy.ok() and not _all_done(nodes):
-            executor.spin_once(timeout_sec=0.2)
-        if _all_done(nodes):
-            _linger(executor)
+        with profiled(nodes):
+            # spin() of the EventsExecutor does not return on shutdown (rclpy 7): loop on spin_once.
+            while rclpy.ok() and not _all_done(nodes):
+                executor.spin_once(timeout_sec=0.2)
+            if _all_done(nodes):
+                _linger(executor)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
         executor.shutdown()
-        if profiler is not None:
-            profiler.disable()
-            os.makedirs(profile_dir, exist_ok=True)
-            name = '_'.join(node.get_fully_qualified_name().strip('/').replace('/', '.') for node in nodes)
-            profiler.dump_stats(os.path.join(profile_dir, f'{name or "node"}.{os.getpid()}.prof'))
 
 
 # rclpy's InvalidParameterTypeException text: "Trying to set parameter 'NAME' to 'VALUE' of type

@@ -157,13 +157,15 @@ def _finished(nodes: Sequence[Any], recorder) -> bool:
 def spin(nodes: Sequence[Any], recorder, stop: Dict[str, Any]) -> None:
     """Every node on one executor until a signal, the end (``_finished``) or rclpy shutdown."""
     import rclpy
-    from fleet_common.spin import make_executor
+    from fleet_common.spin import make_executor, profiled
     executor = make_executor()
-    for node in [*([recorder] if recorder is not None else []), *nodes]:
+    every = [*([recorder] if recorder is not None else []), *nodes]
+    for node in every:
         executor.add_node(node)
     try:
-        while stop['signal'] is None and rclpy.ok() and not _finished(nodes, recorder):
-            executor.spin_once(timeout_sec=0.1)
+        with profiled(every):
+            while stop['signal'] is None and rclpy.ok() and not _finished(nodes, recorder):
+                executor.spin_once(timeout_sec=0.1)
     finally:
         executor.shutdown()
 

@@ -39,6 +39,7 @@ from fleet_common.units import NS_PER_S
 from fleet_scenario import scenario as scn
 from fleet_analysis.topics import STEPPED_SUFFIXES, mission_topics
 from .container import write_manifest
+from .params_files import write_params_files
 from .processes import PROFILE_VARIABLES, ManagedProcess, ProcessGroup, reserve_domain_id, ros_environment
 from .timeline import Timeline
 
@@ -315,21 +316,10 @@ class MissionRun:
         self.expected_nodes: Dict[str, str] = {}
 
     def _write_params_files(self, params_dir: Path) -> Dict[str, Path]:
-        """The nodes' parameter files, as they start a mission by hand (README); what only the
-        orchestrator needs (the recorder handshake) goes on its command line instead."""
+        """The nodes' parameter files, as they start a mission by hand (README; params_files); what
+        only the orchestrator needs (the recorder handshake) goes on its command line instead."""
         params_dir.mkdir()
-        sim = scn.simulator_parameters(self.scenario)
-        sim['seed'] = self.seed
-        # use_sim_time false: no node of ours reads its ROS clock (message stamps drive every
-        # computation, wall-clock timeouts use the steady clock); true would only add a /clock
-        # subscription per node, about 0.1 ms of CPU each per step.
-        return {
-            'fleet_sim': scn.write_params_file(params_dir / 'fleet_sim.yaml', sim, False),
-            'controller': scn.write_params_file(params_dir / 'hand_position_controller.yaml',
-                                                scn.controller_parameters(self.scenario), False),
-            'supervisor': scn.write_params_file(params_dir / 'nsb_supervisor.yaml',
-                                                scn.supervisor_parameters(self.scenario), False),
-        }
+        return write_params_files(self.scenario, params_dir, self.seed)
 
     # ---------------------------------------------------------------- start
     def start(self) -> None:

@@ -24,8 +24,10 @@ def repo_root() -> Path:
 
 
 def paper_variant(out_file: Path, duration_s: float, time_mode: str = 'lockstep',
-                  record: Optional[bool] = None, root: Optional[Path] = None) -> Path:
-    """A copy of the paper scenario with another duration / time mode (vehicle model made absolute)."""
+                  record: Optional[bool] = None, root: Optional[Path] = None,
+                  process_layout: str = 'per_node') -> Path:
+    """A copy of the paper scenario with another duration / time mode / process layout (vehicle model
+    made absolute); 'grouped' hosts every controller in one process."""
     root = root or repo_root()
     src = root / PAPER_SCENARIO
     data = yaml.safe_load(src.read_text())
@@ -37,6 +39,9 @@ def paper_variant(out_file: Path, duration_s: float, time_mode: str = 'lockstep'
     data.setdefault('simulation', {})['time_mode'] = time_mode
     if record is not None:
         data['mission']['record'] = bool(record)
+    data['mission']['process_layout'] = process_layout
+    if process_layout == 'grouped':
+        data['vehicles']['controllers_per_process'] = int(data['vehicles']['count'])
     out_file.parent.mkdir(parents=True, exist_ok=True)
     out_file.write_text(yaml.safe_dump(data, sort_keys=False))
     return out_file
