@@ -94,6 +94,14 @@ def test_the_states_profile_keeps_the_mission_metrics(runs):
         assert states[key] == reference[key], key
 
 
+def test_the_minimal_profile_says_what_it_cannot_measure(runs):
+    reference, minimal = metrics(runs['per_node']), metrics(runs['minimal'])
+    assert minimal['min_inter_vehicle_distance_m'] is None and minimal['thrust_saturated_s']['total'] is None
+    assert any('inter-vehicle distance unavailable' in note for note in minimal['notes']), minimal['notes']
+    assert minimal['min_obstacle_clearance_m'] == reference['min_obstacle_clearance_body_m']
+    assert minimal['formation_error_final_m'] == reference['formation_error_final_m']
+
+
 # ------------------------------------------------------------------ fleet_container by hand
 def container_manifest(tmp_path, duration_s=5.0, **sim_overrides):
     """A manifest of the paper mission's nodes, as a user writes one (exit at the end, no recorder)."""
