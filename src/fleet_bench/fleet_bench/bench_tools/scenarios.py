@@ -30,9 +30,10 @@ FLEET_200_SCENARIO = Path('config/scenarios/fleet_200.yaml')
 
 def scenario_variant(source: Path, out_file: Path, duration_s: float, time_mode: str = 'lockstep',
                      record: Optional[bool] = None, root: Optional[Path] = None, layout: Optional[str] = None,
-                     controllers_per_process: int = 1) -> Path:
+                     controllers_per_process: Optional[int] = None) -> Path:
     """A copy of a shipped scenario (relative to the repository) with another duration / time mode /
-    process layout (controllers_per_process with 'grouped', else one; vehicle model made absolute)."""
+    process layout (vehicle model made absolute); 'grouped' hosts controllers_per_process
+    controllers per process (default: every one in one process), another layout one each."""
     root = root or repo_root()
     src = root / source
     data = yaml.safe_load(src.read_text())
@@ -46,16 +47,19 @@ def scenario_variant(source: Path, out_file: Path, duration_s: float, time_mode:
         data['mission']['record'] = bool(record)
     if layout is not None:
         data['mission']['process_layout'] = layout
-        data['vehicles']['controllers_per_process'] = int(controllers_per_process) if layout == 'grouped' else 1
+        count = int(data['vehicles']['count'])
+        data['vehicles']['controllers_per_process'] = (controllers_per_process or count) if layout == 'grouped' else 1
     out_file.parent.mkdir(parents=True, exist_ok=True)
     out_file.write_text(yaml.safe_dump(data, sort_keys=False))
     return out_file
 
 
 def paper_variant(out_file: Path, duration_s: float, time_mode: str = 'lockstep',
-                  record: Optional[bool] = None, root: Optional[Path] = None) -> Path:
-    """A copy of the paper scenario with another duration / time mode (vehicle model made absolute)."""
-    return scenario_variant(PAPER_SCENARIO, out_file, duration_s, time_mode, record, root)
+                  record: Optional[bool] = None, root: Optional[Path] = None,
+                  process_layout: str = 'per_node') -> Path:
+    """A copy of the paper scenario with another duration / time mode / process layout (vehicle model
+    made absolute); 'grouped' hosts every controller in one process."""
+    return scenario_variant(PAPER_SCENARIO, out_file, duration_s, time_mode, record, root, layout=process_layout)
 
 
 def grid_offsets(n: int, spacing_m: float = 15.0) -> np.ndarray:
