@@ -415,7 +415,8 @@ def _mission_outputs(result: dict, mission_dir: Path, record: bool, cli_log: Pat
         result['metrics'] = {k: m.get(k) for k in (
             'sim_time_s', 'wall_time_s', 'real_time_factor', 'formation_error_final_m', 'path_error_final_m',
             'formation_error_final_supervisor_m', 'path_error_final_supervisor_m', 'min_inter_vehicle_distance_m',
-            'min_obstacle_clearance_m', 'colav_active_s', 'obstacle_avoidance_active_s', 'max_angular_rate_rad_s')}
+            'min_obstacle_clearance_m', 'colav_active_s', 'obstacle_avoidance_active_s', 'max_angular_rate_rad_s',
+            'deterministic')}
     if result['exit_code'] != 0:
         tail = cli_log.read_text(errors='replace').splitlines()[-10:] if cli_log.is_file() else []
         result['cli_log_tail'] = tail
@@ -576,7 +577,10 @@ def build_table(res: dict) -> List[str]:
     row('lockstep_rtf_50', res.get('lockstep_rtf_50'), 'x')
     row('lockstep_rtf_200', res.get('lockstep_rtf_200'), 'x')
     for layout, run in (res.get('details', {}).get('fleet200') or {}).items():
-        row(f'  (layout {layout}, profile {FLEET200_PROFILE})', (run.get('metrics') or {}).get('real_time_factor'), 'x')
+        metrics = run.get('metrics') or {}
+        row(f'  (layout {layout}, profile {FLEET200_PROFILE})', metrics.get('real_time_factor'), 'x')
+        if not metrics.get('deterministic'):
+            lines[-1] += 'recording incomplete (deterministic false)'
     row('realtime_latency_ms_p50', res.get('realtime_latency_ms_p50'), 'ms')
     row('realtime_latency_ms_p99', res.get('realtime_latency_ms_p99'), 'ms')
     for suffix in REALTIME_LAYOUTS:
@@ -984,9 +988,13 @@ class BenchRun:
         rtfs = {layout: (run.get('metrics') or {}).get('real_time_factor') for layout, run in runs.items()
                 if run['sim_reached_end'] and run['exit_code'] == 0}
         rtfs = {layout: rtf for layout, rtf in rtfs.items() if rtf}
+        # A recording that lost steps is not the mission: the best of the complete ones when there are any.
+        complete = [layout for layout in rtfs if (runs[layout].get('metrics') or {}).get('deterministic')]
         if rtfs:
-            best = max(rtfs, key=rtfs.get)
+            best = max(complete or rtfs, key=rtfs.get)
             self.res['lockstep_rtf_200'], self.res['lockstep_rtf_200_layout'] = rtfs[best], best
+        if rtfs and not complete:
+            self.warnings['fleet200'] = 'no layout recorded the mission completely (metrics.json deterministic false)'
         failed = [f'{layout}: mission exit {run["exit_code"]} ({run.get("exit_reason")})' +
                   (f'; bench: {run["bench_interrupted"]}' if run.get('bench_interrupted') else '')
                   for layout, run in runs.items() if layout not in rtfs]
