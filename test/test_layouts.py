@@ -85,6 +85,9 @@ def test_a_record_profile_records_its_topics_only(runs, name, absent, present):
     assert not [t for t in absent if counts.get(t)], counts
     assert all(counts.get(t) for t in present), counts
     assert metrics(runs[name])['missing_topics'] == []
+    # The clock started once every link was matched, not after startup_timeout_s without one.
+    log = next((runs[name] / 'logs').glob('fleet_[cs]*.log')).read_text()
+    assert 'starting the clock' in log and 'starting without' not in log, log[-2000:]
 
 
 def test_the_states_profile_keeps_the_mission_metrics(runs):

@@ -41,6 +41,8 @@ SIMULATOR_PARAMETERS: List[ParameterSpec] = [
     _start_up('wait_for_recorder', False, 'wait for the recorder: its latched /fleet_recorder/ready (sent once it '
               'is matched to every topic it records) before the first step and, in lockstep, its '
               '/fleet_recorder/progress before each step (recorder_max_lag_steps)'),
+    _start_up('recorder_records_tf', True, 'with wait_for_recorder: the recorder reads /tf too, so the first step '
+              "also waits for its /tf reader (false for a record profile without /tf: 'states', 'minimal')"),
     _start_up('recorder_max_lag_steps', 10, "lockstep with wait_for_recorder: hold the next step while the "
               "recorder's /fleet_recorder/progress is more than this many steps behind (well below the "
               f"publishers' history of {PUBLISHER_DEPTH}, so a recorder short of CPU loses nothing; at least the "

@@ -197,6 +197,9 @@ class FleetSimNode(Node):
         self.startup_state_readers = config['startup_state_readers'] + extra
         self.startup_water_readers = config['startup_water_readers'] + extra
         self.wait_for_recorder = config['wait_for_recorder']
+        # The fleet streams every record profile takes, and /tf if this one does (see _startup_missing).
+        self.recorder_pubs = {'/clock': self.clock_pub, '/diagnostics': self.diag_pub,
+                              **({'/tf': self.tf_pub} if config['recorder_records_tf'] else {})}
         self.recorder_ready = not self.wait_for_recorder
         if self.wait_for_recorder:
             self.create_subscription(String, '/fleet_recorder/ready', self._on_recorder_ready, LATCHED_QOS)
@@ -242,7 +245,8 @@ class FleetSimNode(Node):
             lockstep_timeout_s=g('lockstep_timeout_s'), startup_delay_s=g('startup_delay_s'),
             startup_timeout_s=g('startup_timeout_s'), startup_state_readers=max(1, int(g('startup_state_readers'))),
             startup_water_readers=max(0, int(g('startup_water_readers'))),
-            wait_for_recorder=bool(g('wait_for_recorder')), seed=int(g('seed')),
+            wait_for_recorder=bool(g('wait_for_recorder')), recorder_records_tf=bool(g('recorder_records_tf')),
+            seed=int(g('seed')),
             recorder_max_lag_steps=int(g('recorder_max_lag_steps')),
             exit_at_end=bool(g('exit_at_end')),
             end_time_s=max(0.0, g('end_time_s')), current_ned=current,
@@ -337,10 +341,8 @@ class FleetSimNode(Node):
                 missing.append(f'{name}: {", ".join(lacks)}')
         if not self.recorder_ready:
             missing.append('the recorder')
-        elif self.wait_for_recorder and min(self.clock_pub.get_subscription_count(),
-                                            self.diag_pub.get_subscription_count(),
-                                            self.tf_pub.get_subscription_count()) < 1:
-            missing.append('the recorder on /clock, /diagnostics and /tf')
+        elif self.wait_for_recorder and min(pub.get_subscription_count() for pub in self.recorder_pubs.values()) < 1:
+            missing.append(f'the recorder on {", ".join(self.recorder_pubs)}')
         return missing
 
     def _on_recorder_ready(self, msg: String):

@@ -386,15 +386,20 @@ def run_mission(name: str, scenario_file: Path, work: Path, record: bool, probe:
     if interrupted:
         result['bench_interrupted'] = interrupted
     _mission_outputs(result, mission_dir, record, cli_log)
+    _watched_outputs(result, watcher, sim_log, duration_s)
+    if probe:
+        _probe_outputs(result, probe_file)
+    return result
+
+
+def _watched_outputs(result: dict, watcher: procwatch.TreeWatcher, sim_log: Path, duration_s: float) -> None:
+    """The CPU the mission's processes spent between the simulator's start and end, and its latency line."""
     cpu = watcher.cpu_between('sim_started', 'sim_ended')
     if cpu is not None:
         result['cpu'] = _cpu_shares(cpu, duration_s)
     sim_latency = _sim_command_latency(sim_log)
     if sim_latency:
         result['sim_command_latency'] = sim_latency
-    if probe:
-        _probe_outputs(result, probe_file)
-    return result
 
 
 def _mission_outputs(result: dict, mission_dir: Path, record: bool, cli_log: Path) -> None:
@@ -566,6 +571,20 @@ def build_table(res: dict) -> List[str]:
             lines[-1] += f'sanity < 0.05 m: {"ok" if value < 0.05 else "NOT OK"}'
         elif value is not None:
             lines[-1] += f'(at t = {core_s:g} s, not converged yet; the check needs the 400 s mission)'
+    _scaling_rows(res, row, lines)
+    _realtime_rows(res, row, lines)
+    median_and_p99('bare round trip at 10 Hz', res.get('details', {}).get('roundtrip_paced'))
+    for engine in ('graph', 'core'):
+        row(f'campaign_missions_per_hour[{engine}]', (res.get('campaign_missions_per_hour') or {}).get(engine), '/h')
+        row('  (one at a time)', (res.get('campaign_missions_per_hour_one_at_a_time') or {}).get(engine), '/h')
+        row(f'campaign_parallel_speedup[{engine}]', (res.get('campaign_parallel_speedup') or {}).get(engine), 'x')
+    lines += _where_the_time_goes(res.get('details', {}))
+    lines += _warnings(res)
+    return lines
+
+
+def _scaling_rows(res: dict, row, lines: List[str]) -> None:
+    """Per-step costs against n, the growth exponents and the large-fleet RTFs (build_table's rows)."""
     for key, unit in (('nsb_step_us', 'us'), ('sim_step_us', 'us'), ('sim_step_us_per_vehicle', 'us/veh')):
         values = res.get(key) or {}
         for n in NS:
@@ -581,6 +600,10 @@ def build_table(res: dict) -> List[str]:
         row(f'  (layout {layout}, profile {FLEET200_PROFILE})', metrics.get('real_time_factor'), 'x')
         if not metrics.get('deterministic'):
             lines[-1] += 'recording incomplete (deterministic false)'
+
+
+def _realtime_rows(res: dict, row, lines: List[str]) -> None:
+    """The real-time latency of every layout measured, and the best (build_table's rows)."""
     row('realtime_latency_ms_p50', res.get('realtime_latency_ms_p50'), 'ms')
     row('realtime_latency_ms_p99', res.get('realtime_latency_ms_p99'), 'ms')
     for suffix in REALTIME_LAYOUTS:
@@ -590,14 +613,6 @@ def build_table(res: dict) -> List[str]:
     row('realtime_latency_ms_p99_best', res.get('realtime_latency_ms_p99_best'), 'ms')
     if res.get('realtime_best_layout'):
         lines[-1] += f" ({res['realtime_best_layout']})"
-    median_and_p99('bare round trip at 10 Hz', res.get('details', {}).get('roundtrip_paced'))
-    for engine in ('graph', 'core'):
-        row(f'campaign_missions_per_hour[{engine}]', (res.get('campaign_missions_per_hour') or {}).get(engine), '/h')
-        row('  (one at a time)', (res.get('campaign_missions_per_hour_one_at_a_time') or {}).get(engine), '/h')
-        row(f'campaign_parallel_speedup[{engine}]', (res.get('campaign_parallel_speedup') or {}).get(engine), 'x')
-    lines += _where_the_time_goes(res.get('details', {}))
-    lines += _warnings(res)
-    return lines
 
 
 def _where_the_time_goes(d: dict) -> List[str]:

@@ -363,6 +363,8 @@ class MissionRun:
         sim_args = ['--params-file', str(self.params['fleet_sim']), *STAY_AT_END]
         if self.record:
             sim_args += ['-p', 'wait_for_recorder:=true']
+            if '/tf' not in recorded_topics(self.scenario):
+                sim_args += ['-p', 'recorder_records_tf:=false']
         return sim_args
 
     def _start_recorder(self) -> None:

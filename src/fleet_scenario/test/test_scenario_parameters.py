@@ -272,7 +272,8 @@ NOT_FROM_SCENARIO = {
     SUP: {'exit_at_end': 'fleet_mission stops the nodes', 'source_check_period_s': 'the default suits every mission'},
     CTRL: {'exit_at_end': 'fleet_mission stops the nodes', 'source_check_period_s': 'the default suits every mission'},
     SIM: {'exit_at_end': 'fleet_mission stops the nodes', 'source_check_period_s': 'the default suits every mission',
-          'wait_for_recorder': 'fleet_mission sets it when it records', 'startup_delay_s': 'start-up polling',
+          'wait_for_recorder': 'fleet_mission sets it when it records',
+          'recorder_records_tf': "fleet_mission sets it from the record profile", 'startup_delay_s': 'start-up polling',
           'startup_water_readers': 'the controller is the one reader', 'faults.mute_odometry': 'fault drills'},
 }
 
