@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from fleet_mission.processes import ProcessGroup, reserve_domain_id, ros_environment
+from fleet_mission.processes import reserve_domain_id, ros_environment
 
 REPO = Path(__file__).resolve().parents[1]
 SCRIPTS = Path(__file__).resolve().parent / 'scripts'
@@ -27,13 +27,9 @@ def ros_env(ros_domain):
 
 @pytest.fixture
 def procs(tmp_path, ros_env):
-    group = ProcessGroup(tmp_path / 'logs', ros_env)
-    try:
+    from harness import stopped_process_group
+    with stopped_process_group(tmp_path / 'logs', ros_env) as group:
         yield group
-    finally:
-        group.stop_all()
-        leftovers = [p.name for p in group.processes if p.poll() is None]
-        assert not leftovers, f'processes still running after cleanup: {leftovers}'
 
 
 @pytest.fixture

@@ -2,6 +2,7 @@
 the part of other processes (controllers answering the simulator, odometry sources...)."""
 from __future__ import annotations
 
+import contextlib
 import time
 from pathlib import Path
 from typing import Callable, Dict, List
@@ -24,6 +25,20 @@ def script(name: str) -> List[str]:
 def params_file(path: Path, node: str, params: Dict) -> Path:
     path.write_text(yaml.safe_dump({node: {'ros__parameters': params}}, default_flow_style=None))
     return path
+
+
+@contextlib.contextmanager
+def stopped_process_group(log_dir: Path, env: Dict[str, str]):
+    """A ProcessGroup whose processes are all stopped when the block ends, pass or fail (and the test
+    fails if one outlives the stop)."""
+    from fleet_mission.processes import ProcessGroup
+    group = ProcessGroup(log_dir, env)
+    try:
+        yield group
+    finally:
+        group.stop_all()
+        leftovers = [p.name for p in group.processes if p.poll() is None]
+        assert not leftovers, f'processes still running after cleanup: {leftovers}'
 
 
 def spin_until(executor, predicate: Callable[[], bool], timeout_s: float, step_s: float = 0.02,

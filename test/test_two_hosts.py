@@ -52,16 +52,12 @@ def link():
 @pytest.fixture
 def split_procs(tmp_path, link, ros_domain):
     """Processes of both sides: subnet discovery, UDP only; stopped before the namespaces go."""
-    from fleet_mission.processes import PROFILE_VARIABLES, UDP_ONLY_PROFILE, ProcessGroup, ros_environment
+    from fleet_mission.processes import PROFILE_VARIABLES, UDP_ONLY_PROFILE, ros_environment
+    from harness import stopped_process_group
     env = ros_environment(ros_domain, localhost_only=False)
     env.update({variable: str(UDP_ONLY_PROFILE) for variable in PROFILE_VARIABLES})
-    group = ProcessGroup(tmp_path / 'logs', env)
-    try:
+    with stopped_process_group(tmp_path / 'logs', env) as group:
         yield group
-    finally:
-        group.stop_all()
-        leftovers = [p.name for p in group.processes if p.poll() is None]
-        assert not leftovers, f'processes still running after cleanup: {leftovers}'
 
 
 def start_split(procs, link, scenario, params, out):
