@@ -288,7 +288,7 @@ class Graph:
 
     def start(self):
         import sys
-        from fleet_mission.mission import vehicle_topics
+        from fleet_analysis.topics import mission_topics as vehicle_topics
         self.recorder = self.procs.start('recorder', [sys.executable, '-m', 'fleet_mission.recorder', '--out',
                                                       str(self.bag), '--topics', *vehicle_topics(self.names)])
         self.supervisor = self.procs.start_node('nsb_supervisor', 'nsb_controller', 'nsb_supervisor',

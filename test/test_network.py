@@ -212,7 +212,7 @@ def fly(scenario: Path, out: Path, env, network: str) -> subprocess.Popen:
 
 def test_a_listener_on_another_network_sees_no_topic_of_a_local_mission_but_a_multi_host_one(
         netns, ros_domain, tmp_path):
-    from fleet_mission.mission import vehicle_topics
+    from fleet_analysis.topics import mission_topics as vehicle_topics
     _, host_ip, ns_ip = netns
     listener_profile = udp_profile(tmp_path / 'listener.xml', [ns_ip], [host_ip], shm=False)
     mission_topics = [t for t in vehicle_topics(['auv0', 'auv1', 'auv2']) if t != '/clock']   # /clock: counted

@@ -15,7 +15,7 @@ VEHICLES = ['auv0', 'auv1', 'auv2', 'auv3', 'auv4']      # the default names
 
 @pytest.fixture(scope='module')
 def topics():
-    from fleet_mission.mission import vehicle_topics
+    from fleet_analysis.topics import mission_topics as vehicle_topics
     from fleet_mission.recorder import vehicle_topics as recorder_topics
     names = vehicle_topics(VEHICLES)
     table = recorder_topics(VEHICLES)

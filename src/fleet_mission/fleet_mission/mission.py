@@ -58,14 +58,9 @@ CONTAINER = 'fleet_container'
 RECORDER_END_TIMEOUT_S = 10.0
 
 
-def vehicle_topics(names: List[str], profile: str = 'all') -> List[str]:
-    """Every topic a mission of these vehicles records with this record profile."""
-    return mission_topics(names, profile)
-
-
 def recorded_topics(scenario: scn.Scenario) -> List[str]:
     """The topics the scenario's mission records (mission.record_profile)."""
-    return vehicle_topics(scenario.vehicle_names, scenario.data['mission']['record_profile'])
+    return mission_topics(scenario.vehicle_names, scenario.data['mission']['record_profile'])
 
 
 def end_stamp_ns(scenario: scn.Scenario) -> int:
@@ -353,8 +348,7 @@ class MissionRun:
         if self.record:
             self.expected_nodes['recorder'] = 'fleet_recorder'
         self.expected_nodes['nsb_supervisor'] = src.SUPERVISOR_NODE
-        for name in self.scenario.vehicle_names:
-            self.expected_nodes[f'hand_position_controller {name}'] = src.for_vehicle([src.CONTROLLER_NODE], name)[0]
+        self._expect_controllers(self.scenario.vehicle_names)
         self.expected_nodes['fleet_sim'] = src.SIMULATOR_NODE
         self.progress.show('starting: fleet_container', force=True)
         self._wait_for_graph()
@@ -391,9 +385,12 @@ class MissionRun:
             else:
                 self.group.start_node(label, 'hand_position_ctrl', 'hand_position_controller', ros_args,
                                       args=['--vehicles', *chunk])
-            for name in chunk:
-                self.expected_nodes[f'hand_position_controller {name}'] = src.for_vehicle([src.CONTROLLER_NODE],
-                                                                                          name)[0]
+            self._expect_controllers(chunk)
+
+    def _expect_controllers(self, names: List[str]) -> None:
+        """The controller nodes of these vehicles must be in the graph before the clock starts."""
+        for name in names:
+            self.expected_nodes[f'hand_position_controller {name}'] = src.for_vehicle([src.CONTROLLER_NODE], name)[0]
 
     def _wait_for_graph(self, timeout_s: float = 60.0) -> None:
         """Every node in the graph before the simulator starts the clock."""
