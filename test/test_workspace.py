@@ -20,7 +20,7 @@ def ament_prefixes():
     return [Path(p) for p in os.environ.get('AMENT_PREFIX_PATH', '').split(os.pathsep) if p]
 
 
-@pytest.mark.parametrize('package', sorted(EXECUTABLES) + ['fleet_msgs', 'fleet_common'])
+@pytest.mark.parametrize('package', sorted(EXECUTABLES) + ['fleet_msgs', 'fleet_common', 'fleet_comms'])
 def test_package_registered_in_ament_index(package):
     hits = [p for p in ament_prefixes()
             if (p / 'share' / 'ament_index' / 'resource_index' / 'packages' / package).exists()]

@@ -65,7 +65,8 @@ def _vector(value, shape, name: str) -> np.ndarray:
     """A read-only float64 copy of ``value`` with the given shape (None in shape: any length)."""
     a = np.array(value, dtype=float)
     if a.ndim != len(shape) or any(want is not None and got != want for got, want in zip(a.shape, shape)):
-        raise ValueError(f'{name} must have shape {tuple("N" if s is None else s for s in shape)} (got {a.shape})')
+        want = '(' + ', '.join('N' if s is None else str(s) for s in shape) + (',)' if len(shape) == 1 else ')')
+        raise ValueError(f'{name} must have shape {want} (got {a.shape})')
     a.flags.writeable = False
     return a
 
