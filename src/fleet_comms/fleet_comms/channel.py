@@ -175,7 +175,8 @@ class ChannelConfig:
 
 @dataclass(frozen=True)
 class Delivery:
-    """A frame that will arrive (or has arrived) at ``t_ns``; ``seq`` is its send order, unique per channel."""
+    """A frame that will arrive (or has arrived) at ``t_ns``; ``seq`` is its send order, unique per channel
+    (a lost frame uses its number too, so a gap in a receiver's seqs is a loss or a frame to another)."""
 
     t_ns: int
     t_sent_ns: int
