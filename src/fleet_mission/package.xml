@@ -15,6 +15,7 @@
   <exec_depend>hand_position_ctrl</exec_depend>
   <exec_depend>nsb_controller</exec_depend>
   <exec_depend>fleet_scenario</exec_depend>
+  <exec_depend>fleet_comms</exec_depend>
   <exec_depend>fleet_analysis</exec_depend>
   <!-- message types it records, reads back from bags and probes with -->
   <exec_depend>std_msgs</exec_depend>

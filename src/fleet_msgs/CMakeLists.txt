@@ -3,6 +3,7 @@ project(fleet_msgs)
 
 find_package(ament_cmake REQUIRED)
 find_package(rosidl_default_generators REQUIRED)
+find_package(builtin_interfaces REQUIRED)
 find_package(std_msgs REQUIRED)
 find_package(geometry_msgs REQUIRED)
 
@@ -11,7 +12,10 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/ObstacleTrackArray.msg"
   "msg/FleetStatus.msg"
   "msg/HandState.msg"
-  DEPENDENCIES std_msgs geometry_msgs
+  "msg/StateReport.msg"
+  "msg/PlanRequest.msg"
+  "msg/HandAccelPlan.msg"
+  DEPENDENCIES builtin_interfaces std_msgs geometry_msgs
 )
 
 ament_export_dependencies(rosidl_default_runtime)

@@ -12,6 +12,7 @@
   <exec_depend>auv_fleet_sim</exec_depend>
   <exec_depend>hand_position_ctrl</exec_depend>
   <exec_depend>nsb_controller</exec_depend>
+  <exec_depend>fleet_comms</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
 

@@ -11,6 +11,7 @@
   <exec_depend>auv_model</exec_depend>
   <exec_depend>fleet_msgs</exec_depend>
   <exec_depend>fleet_common</exec_depend>
+  <exec_depend>fleet_comms</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>nav_msgs</exec_depend>
   <exec_depend>visualization_msgs</exec_depend>

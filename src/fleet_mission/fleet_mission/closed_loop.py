@@ -153,9 +153,10 @@ class ClosedLoop:
             return np.array(rows, dtype=float)
         return None
 
-    def _control(self, t_ns, eta, q, nu, omega, nu_r):
+    def _control(self, t_ns, eta, q, nu, omega, nu_r, only: Optional[np.ndarray] = None):
         """Each controller's answer: tau (n,3), and what its hand_state reports: x1 (n,3),
-        saturated (n,3), failsafe (n,)."""
+        saturated (n,3), failsafe (n,). ``only``: (n,) bool, the controllers that solve (the others
+        only report their hand point: the caller commands their failsafe output)."""
         n = self.n
         tau, x1 = np.zeros((n, 3)), np.zeros((n, 3))
         saturated, failsafe = np.zeros((n, 3), bool), np.zeros(n, bool)
@@ -163,6 +164,8 @@ class ClosedLoop:
             solve, x1_i, _ = prepare_from_odometry(controller, eta[i:i + 1], q[i:i + 1], nu[i:i + 1],
                                                    omega[i:i + 1], nu_r[i:i + 1])
             x1[i] = x1_i[0]
+            if only is not None and not only[i]:
+                continue
             tau_i, sat_i = controller.command_prepared(solve, self.mu_ned[i][None, :], t_s=t_ns / NS_PER_S)
             if np.all(np.isfinite(tau_i[0])):
                 tau[i], saturated[i] = tau_i[0], sat_i[0]

@@ -22,9 +22,11 @@ import yaml
 from auv_fleet_sim.parameters import SIMULATOR_PARAMETERS
 from fleet_common import sources as src
 from fleet_common.parameter_spec import ParameterSpec, type_of
+from fleet_comms import frames as comms_frames
+from fleet_comms.parameters import LINK_PARAMETERS
 from fleet_scenario import formation
 from hand_position_ctrl.parameters import CONTROLLER_PARAMETERS
-from nsb_controller.parameters import SUPERVISOR_PARAMETERS
+from nsb_controller.parameters import SUPERVISOR_PARAMETERS, TOPSIDE_PARAMETERS
 
 REQUIRED = object()
 #: A field left out is computed from other fields when the scenario is validated (its meaning says how).
@@ -84,6 +86,8 @@ class Field:
 #: mission.process_layout and mission.record_profile (fleet_mission run --layout / --record-profile).
 PROCESS_LAYOUTS = ('per_node', 'grouped', 'single')
 RECORD_PROFILES = ('all', 'states', 'minimal')
+#: comms.mode: 'ideal' (every node sees the states and commands at once) or over the acoustic link.
+COMMS_MODES = ('ideal', 'acoustic')
 
 
 def F(low, high, default, meaning, nullable=False):
@@ -91,7 +95,7 @@ def F(low, high, default, meaning, nullable=False):
 
 
 _NODE_SPECS = {'supervisor': SUPERVISOR_PARAMETERS, 'controller': CONTROLLER_PARAMETERS,
-               'simulator': SIMULATOR_PARAMETERS}
+               'simulator': SIMULATOR_PARAMETERS, 'topside': TOPSIDE_PARAMETERS, 'link': LINK_PARAMETERS}
 
 
 def node_spec(node: str, name: str) -> ParameterSpec:
@@ -190,6 +194,22 @@ SCHEMA: Dict[str, Any] = {
         'obstacle_period_s': P('simulator', 'obstacle_period_s'),
         'startup_timeout_s': P('simulator', 'startup_timeout_s'),
         'recorder_max_lag_steps': P('simulator', 'recorder_max_lag_steps'),
+    },
+    'comms': {
+        'mode': Field('choice', 'ideal', "'ideal': the supervisor reads every odom and commands every vehicle at "
+                      "once (nsb_supervisor); 'acoustic': the topside supervisor (nsb_topside_supervisor) hears "
+                      'the vehicles and sends them plans over the modelled link (acoustic_link)',
+                      choices=COMMS_MODES),
+        'planner': P('topside', 'planner'),
+        'plan_horizon_s': P('topside', 'plan_horizon_s'),
+        'stale_after_s': P('topside', 'stale_after_s'),
+        'tdma': {name: P('link', f'tdma.{name}') for name in ('vehicle_slot_s', 'topside_slot_s')},
+        'bit_rate_bps': P('link', 'bit_rate_bps'),
+        'max_frame_bytes': P('link', 'max_frame_bytes'),
+        'sound_speed_mps': P('link', 'sound_speed_mps'),
+        'loss': {name: P('link', f'loss.{name}') for name in ('probability', 'near_range_m', 'max_range_m')},
+        'topside_position_ned': Field('vec3', [0.0, 0.0, 0.0], "the topside modem's position [m], world_ned"),
+        'fallback_after_s': P('link', 'fallback_after_s'),
     },
     'mission': {
         'duration_s': F(0.1, 1e6, REQUIRED, 'sim time limit [s]'),
@@ -584,6 +604,7 @@ def validate(data: Any, source: Optional[Path] = None) -> Scenario:
         _check_obstacle_rules(checked['environment']['obstacles'], problems)
     _check_rates(checked, problems)
     _check_layout(checked, problems)
+    _check_comms(checked, problems)
     # The rules below need a complete scenario.
     problems.raise_if_any()
     scenario = Scenario(checked, source, names, model, controller_model)
@@ -609,6 +630,46 @@ def _check_layout(checked: Mapping[str, Any], problems: _Problems) -> None:
         with problems.collect():
             _fail('vehicles.controllers_per_process', f'{per_process} controllers per process needs '
                   f"mission.process_layout: grouped (it is {layout!r})")
+
+
+def plan_steps(checked: Mapping[str, Any]) -> int:
+    """The number of mu in each plan: the horizon at the state rate."""
+    return max(1, int(round(checked['comms']['plan_horizon_s'] * checked['simulation']['state_rate_hz'])))
+
+
+def _check_comms(checked: Mapping[str, Any], problems: _Problems) -> None:
+    """An acoustic link must carry its frames: each fits the modem's frame and its slot, plans outlast a cycle."""
+    comms = checked['comms']
+    if comms['mode'] != 'acoustic' or not problems.ok('comms', 'simulation', 'vehicles.count', 'supervisor'):
+        return
+    n, steps = checked['vehicles']['count'], plan_steps(checked)
+    bits_per_s, limit = comms['bit_rate_bps'], comms['max_frame_bytes']
+    plan_bytes = comms_frames.plan_bytes(min(steps, comms_frames.MAX_PLAN_STEPS))
+    cycle_s = n * comms['tdma']['vehicle_slot_s'] + comms['tdma']['topside_slot_s']
+    rules = [
+        ('comms.plan_horizon_s', steps <= comms_frames.MAX_PLAN_STEPS,
+         f'{steps} steps at the state rate; a plan frame carries at most {comms_frames.MAX_PLAN_STEPS}'),
+        ('comms.plan_horizon_s', plan_bytes <= limit,
+         f'a plan of {steps} steps is {plan_bytes} bytes, more than comms.max_frame_bytes ({limit})'),
+        ('comms.plan_horizon_s', comms['plan_horizon_s'] >= cycle_s,
+         f'{comms["plan_horizon_s"]:g} s is shorter than the TDMA cycle ({cycle_s:g} s): every plan would run out'),
+        ('comms.tdma.vehicle_slot_s', 8 * comms_frames.REPORT_BYTES / bits_per_s <= comms['tdma']['vehicle_slot_s'],
+         f'a state report ({comms_frames.REPORT_BYTES} bytes) takes '
+         f'{8 * comms_frames.REPORT_BYTES / bits_per_s:.3g} s at {bits_per_s:g} bit/s'),
+        ('comms.tdma.topside_slot_s', n * 8 * plan_bytes / bits_per_s <= comms['tdma']['topside_slot_s'],
+         f'{n} plan frames of {plan_bytes} bytes take {n * 8 * plan_bytes / bits_per_s:.3g} s at '
+         f'{bits_per_s:g} bit/s'),
+        ('supervisor.rate_hz', abs(checked['supervisor']['rate_hz'] - checked['simulation']['state_rate_hz']) < 1e-9,
+         'over the acoustic link plans give one mu per state step: rate_hz must equal simulation.state_rate_hz'),
+        ('supervisor.path_velocity', checked['supervisor']['path_velocity'] == 'ground',
+         "over the acoustic link the reports carry the ground velocity: path_velocity must be 'ground'"),
+        ('mission.process_layout', checked['mission']['process_layout'] != 'single',
+         "the single-process layout has no acoustic link yet: use 'per_node' or 'grouped'"),
+    ]
+    for where, ok, text in rules:
+        if not ok:
+            with problems.collect():
+                _fail(where, text)
 
 
 #: A slot with less speed in hand than this at full thrust is named too.
@@ -789,6 +850,31 @@ def controller_parameters(scenario: Scenario) -> Dict[str, Any]:
         'expected_publishers.state': [src.SIMULATOR_NODE],
         'expected_publishers.hand_accel_cmd': [src.SUPERVISOR_NODE],
         'strict_sources': ctrl['strict_sources'],
+    }
+
+
+def topside_parameters(scenario: Scenario) -> Dict[str, Any]:
+    """The topside supervisor's: the supervisor's, and how it plans over the link."""
+    comms, sim = scenario.data['comms'], scenario.data['simulation']
+    return {**supervisor_parameters(scenario), 'planner': comms['planner'], 'plan_horizon_s': comms['plan_horizon_s'],
+            'stale_after_s': comms['stale_after_s'], 'state_rate_hz': sim['state_rate_hz']}
+
+
+def link_parameters(scenario: Scenario) -> Dict[str, Any]:
+    comms = scenario.data['comms']
+    return {
+        'vehicles': list(scenario.vehicle_names),
+        'state_rate_hz': scenario.data['simulation']['state_rate_hz'],
+        'tdma.vehicle_slot_s': comms['tdma']['vehicle_slot_s'],
+        'tdma.topside_slot_s': comms['tdma']['topside_slot_s'],
+        'bit_rate_bps': comms['bit_rate_bps'],
+        'max_frame_bytes': comms['max_frame_bytes'],
+        'sound_speed_mps': comms['sound_speed_mps'],
+        **{f'loss.{name}': value for name, value in comms['loss'].items()},
+        'topside_position_ned': list(comms['topside_position_ned']),
+        'fallback_after_s': comms['fallback_after_s'],
+        'seed': scenario.data['seed'],
+        'end_time_s': last_step_ns(scenario) / 1e9,
     }
 
 

@@ -35,6 +35,7 @@ p_b - p_v stays continuous.
 """
 from __future__ import annotations
 
+import copy
 import math
 from dataclasses import dataclass, field, fields
 from typing import Any, Mapping, NamedTuple, Optional, Sequence
@@ -319,6 +320,19 @@ class NsbSupervisor:
         self._mask = mask.copy()
         self._avoid.reset()
         self.initialized = True
+
+    def save_state(self) -> tuple:
+        """Everything step() changes (xi, p_v, the last advance, the active set, the obstacle
+        avoidance's side and track), for restore_state: a predictor rolls the supervisor ahead
+        over predicted states and comes back (nsb_controller.predictive)."""
+        avoid = {key: copy.copy(value) for key, value in vars(self._avoid).items() if key != "cfg"}
+        return (self.xi, self.p_v_ned.copy(), self._advanced, self._mask.copy(), self.initialized, avoid)
+
+    def restore_state(self, state: tuple) -> None:
+        xi, p_v, advanced, mask, initialized, avoid = state
+        self.xi, self.p_v_ned, self._advanced = xi, p_v.copy(), advanced
+        self._mask, self.initialized = mask.copy(), initialized
+        vars(self._avoid).update({key: copy.copy(value) for key, value in avoid.items()})
 
     def _check_array(self, a, name) -> np.ndarray:
         arr = np.asarray(a, dtype=float)

@@ -87,6 +87,21 @@ SUPERVISOR_PARAMETERS: List[ParameterSpec] = [
 ]
 
 
+#: The topside supervisor (nsb_topside_supervisor, over the acoustic link) declares SUPERVISOR_PARAMETERS
+#: and these (nsb_controller.predictive).
+TOPSIDE_PARAMETERS: List[ParameterSpec] = [
+    _start_up('planner', 'predictive', "'predictive' (reports rolled forward, the NSB run ahead into plans of mu) "
+              "or 'naive' (the last reports as they are, one update per TDMA cycle, its mu held)",
+              choices=('predictive', 'naive')),
+    _start_up('plan_horizon_s', 8.0, 'length of each plan (at the state rate): it should outlast a lost plan, '
+              'at least two TDMA cycles', 0.1, 600.0, unit='s'),
+    _start_up('stale_after_s', 20.0, 'a vehicle whose last report is older than this is stale (left out of '
+              'formation and path, still avoided at its predicted position)', 0.1, 1e4, unit='s'),
+    _start_up('state_rate_hz', 10.0, "the simulator's state rate: plans give one mu per state step", 0.5, 200.0,
+              unit='Hz'),
+]
+
+
 def path_parameter_specs(path_type: str) -> List[ParameterSpec]:
     """``path.<field>`` parameters of one path type, from the path class's fields and defaults."""
     if path_type not in _PATH_TYPES:
