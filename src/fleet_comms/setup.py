@@ -14,8 +14,9 @@ setup(
     zip_safe=True,
     maintainer='auv-fleet developers',
     maintainer_email='auv-fleet@example.com',
-    description='auv-fleet acoustic link: TDMA schedule, channel model, fixed-point frames (ROS-free).',
+    description='auv-fleet acoustic link: TDMA schedule, channel model, fixed-point frames (ROS-free) and the acoustic_link node.',
     license='Apache-2.0',
     # setuptools >= 79 ignores tests_require; extras_require works everywhere.
     extras_require={'test': ['pytest']},
+    entry_points={'console_scripts': ['acoustic_link = fleet_comms.link_node:main']},
 )

@@ -21,6 +21,7 @@ setup(
     entry_points={
         'console_scripts': [
             'nsb_supervisor = nsb_controller.supervisor_node:main',
+            'nsb_topside_supervisor = nsb_controller.topside_node:main',
         ],
     },
 )

@@ -59,8 +59,13 @@ RECORDER_END_TIMEOUT_S = 10.0
 
 
 def recorded_topics(scenario: scn.Scenario) -> List[str]:
-    """The topics the scenario's mission records (mission.record_profile)."""
-    return mission_topics(scenario.vehicle_names, scenario.data['mission']['record_profile'])
+    """The topics the scenario's mission records (mission.record_profile; over the acoustic link also
+    what crossed it: the reports the topside received, its plans and the link's requests)."""
+    topics = mission_topics(scenario.vehicle_names, scenario.data['mission']['record_profile'])
+    if scenario.data['comms']['mode'] == 'acoustic':
+        topics += ['/topside/plan_request'] + [f'/topside/{name}/{suffix}' for name in scenario.vehicle_names
+                                               for suffix in ('report', 'hand_accel_plan')]
+    return topics
 
 
 def end_stamp_ns(scenario: scn.Scenario) -> int:
@@ -88,7 +93,7 @@ def end_topics(scenario: scn.Scenario) -> List[str]:
     """The recorded streams that carry the last step: the recording is complete when it holds all of them."""
     topics = ['/clock', '/tf'] + [f'/{name}/{suffix}' for name in scenario.vehicle_names
                                   for suffix in STEPPED_VEHICLE_TOPICS]
-    if supervisor_updates_at(scenario, end_stamp_ns(scenario)):
+    if scenario.data['comms']['mode'] == 'ideal' and supervisor_updates_at(scenario, end_stamp_ns(scenario)):
         topics.append('/fleet/status')
     recorded = set(recorded_topics(scenario))
     return [topic for topic in topics if topic in recorded]
@@ -324,13 +329,25 @@ class MissionRun:
             return
         if self.record:
             self._start_recorder()
-        self.group.start_node('nsb_supervisor', 'nsb_controller', 'nsb_supervisor',
-                              ['--params-file', str(self.params['supervisor']), *STAY_AT_END])
-        self.expected_nodes['nsb_supervisor'] = src.SUPERVISOR_NODE
+        if 'link' in self.params:
+            self._start_link()
+        else:
+            self.group.start_node('nsb_supervisor', 'nsb_controller', 'nsb_supervisor',
+                                  ['--params-file', str(self.params['supervisor']), *STAY_AT_END])
+            self.expected_nodes['nsb_supervisor'] = src.SUPERVISOR_NODE
         self._start_controllers()
         self._wait_for_graph()
         self.group.start_node('fleet_sim', 'auv_fleet_sim', 'fleet_sim', self._simulator_args())
         self.progress.show('starting: simulator', force=True)
+
+    def _start_link(self) -> None:
+        """comms.mode 'acoustic': the topside supervisor and the acoustic link instead of nsb_supervisor."""
+        self.group.start_node('nsb_topside_supervisor', 'nsb_controller', 'nsb_topside_supervisor',
+                              ['--params-file', str(self.params['topside']), *STAY_AT_END])
+        self.group.start_node('acoustic_link', 'fleet_comms', 'acoustic_link',
+                              ['--params-file', str(self.params['link']), *STAY_AT_END])
+        self.expected_nodes['nsb_topside_supervisor'] = 'nsb_topside_supervisor'
+        self.expected_nodes['acoustic_link'] = scn.LINK_NODE
 
     def _start_container(self) -> None:
         """mission.process_layout 'single': every node, and the recorder, in one fleet_container

@@ -19,17 +19,31 @@ from fleet_scenario import scenario as scn
 
 #: The file of each node, named after the node.
 FILE_NAMES = {'fleet_sim': 'fleet_sim.yaml', 'controller': 'hand_position_controller.yaml',
-              'supervisor': 'nsb_supervisor.yaml'}
+              'supervisor': 'nsb_supervisor.yaml', 'topside': 'nsb_topside_supervisor.yaml',
+              'link': 'acoustic_link.yaml'}
+
+
+def acoustic(scenario: scn.Scenario) -> bool:
+    """Whether the mission runs over the acoustic link (acoustic_link, nsb_topside_supervisor)."""
+    return scenario.data['comms']['mode'] == 'acoustic'
+
 
 
 def write_params_files(scenario: scn.Scenario, params_dir: Path, seed: Optional[int] = None) -> Dict[str, Path]:
-    """{'fleet_sim' | 'controller' | 'supervisor': file} in ``params_dir``; ``seed`` replaces the scenario's."""
+    """{'fleet_sim' | 'controller' | 'supervisor': file} in ``params_dir`` ('topside' and 'link' instead of
+    'supervisor' over the acoustic link); ``seed`` replaces the scenario's."""
     params_dir.mkdir(parents=True, exist_ok=True)
     sim = scn.simulator_parameters(scenario)
     if seed is not None:
         sim['seed'] = seed
-    parameters = {'fleet_sim': sim, 'controller': scn.controller_parameters(scenario),
-                  'supervisor': scn.supervisor_parameters(scenario)}
+    parameters = {'fleet_sim': sim, 'controller': scn.controller_parameters(scenario)}
+    if acoustic(scenario):
+        link = scn.link_parameters(scenario)
+        if seed is not None:
+            link['seed'] = seed
+        parameters.update(topside=scn.topside_parameters(scenario), link=link)
+    else:
+        parameters['supervisor'] = scn.supervisor_parameters(scenario)
     # use_sim_time false: no node of ours reads its ROS clock (message stamps drive every
     # computation, wall-clock timeouts use the steady clock); true would only add a /clock
     # subscription per node.

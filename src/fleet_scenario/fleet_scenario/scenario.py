@@ -88,6 +88,8 @@ PROCESS_LAYOUTS = ('per_node', 'grouped', 'single')
 RECORD_PROFILES = ('all', 'states', 'minimal')
 #: comms.mode: 'ideal' (every node sees the states and commands at once) or over the acoustic link.
 COMMS_MODES = ('ideal', 'acoustic')
+#: The node that sends the vehicles their mu over the acoustic link.
+LINK_NODE = 'acoustic_link'
 
 
 def F(low, high, default, meaning, nullable=False):
@@ -848,7 +850,7 @@ def controller_parameters(scenario: Scenario) -> Dict[str, Any]:
         'observer.max_accel_mps2': ctrl['observer']['max_accel_mps2'],
         'end_time_s': last_step_ns(scenario) / 1e9,
         'expected_publishers.state': [src.SIMULATOR_NODE],
-        'expected_publishers.hand_accel_cmd': [src.SUPERVISOR_NODE],
+        'expected_publishers.hand_accel_cmd': [LINK_NODE if d['comms']['mode'] == 'acoustic' else src.SUPERVISOR_NODE],
         'strict_sources': ctrl['strict_sources'],
     }
 

@@ -22,7 +22,6 @@ one log line.
 """
 from __future__ import annotations
 
-import math
 import time
 from functools import partial
 from typing import Dict, List, Optional
@@ -50,7 +49,7 @@ from fleet_common.qos import COMMAND_PUB_QOS, LATCHED_QOS, PUBLISHER_DEPTH, STAT
 from fleet_common.units import NS_PER_S
 from fleet_msgs.msg import FleetStatus, ObstacleTrackArray
 
-from . import tasks
+from .status import fleet_status
 from .tracks import TrackHistory
 from .nsb import NsbSupervisor, supervisor_update_due, supervisor_update_intervals
 from .parameters import SUPERVISOR_PARAMETERS, mission_config_from_parameters, path_parameter_specs, validate_parameter
@@ -364,36 +363,8 @@ class NsbSupervisorNode(Node):
 
     # ---------------------------------------------------------------- output
     def _publish_status(self, t_ns: int, out):
-        msg = FleetStatus()
-        msg.header.stamp = cv.ns_to_stamp(t_ns)
-        msg.header.frame_id = cv.WORLD_FRAME
-        msg.vehicle_names = list(self.names)
-        msg.xi = float(out.xi)
-        msg.xi_rate = float(out.xi_dot)
-        cv.set_point(msg.barycenter_ned, out.barycenter_ned)
-        cv.set_point(msg.path_point_ned, self.core.config.path.position(out.xi))
-        cv.set_vector3(msg.path_error_path, out.path_error_path)
-        msg.path_error_m = float(out.path_error)
-        cv.set_vector3(msg.los_velocity_ned, out.v_los_ned)
-        msg.formation_error_m = float(out.formation_error)
-        per_vehicle = np.linalg.norm(self.p_ned - out.desired_positions_ned, axis=1)
-        msg.formation_error_per_vehicle_m = [float(e) if a else math.nan
-                                             for e, a in zip(per_vehicle, out.active_mask)]
-        msg.min_inter_vehicle_distance_m = tasks.min_pair_distance(self.p_ned[out.active_mask])
-        msg.d_colav_m = float(self.core.config.d_colav)
-        pairs = np.asarray(out.colav_pairs, dtype=int).reshape(-1, 2)
-        msg.colav_pair_first = [int(i) for i in pairs[:, 0]]
-        msg.colav_pair_second = [int(j) for j in pairs[:, 1]]
-        msg.colav_active = bool(out.colav_active)
-        msg.formation_active = bool(out.formation_active)
-        msg.path_following_active = bool(out.path_active)
-        msg.obstacle_avoidance_active = bool(out.obstacle_avoidance_active)
-        k = int(out.oa_obstacle_index)
-        msg.avoided_obstacle_id = self.obstacle_ids[k] if 0 <= k < len(self.obstacle_ids) else ''
-        msg.avoidance_side = int(out.oa_side)
-        msg.stale_vehicles = [name for name, s in zip(self.names, self.stale) if s]
-        msg.rejected_messages = int(self.rejections.total)
-        self.status_pub.publish(msg)
+        self.status_pub.publish(fleet_status(t_ns, self.names, self.core.config, out, self.p_ned, self.stale,
+                                             self.obstacle_ids, self.rejections.total))
 
     def _publish_path(self):
         path = self.core.config.path
