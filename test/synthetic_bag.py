@@ -16,6 +16,9 @@ The mission (sim time 0..120 s, one sample every 0.2 s, wall clock 4x slower):
 * hand_state: auv0 thrust saturated 0 <= t < 10; auv1 pitch saturated 20 <= t < 25;
   auv2 yaw saturated 30 <= t < 32 and pitch 31 <= t < 33; auv1 failsafe 100 <= t < 101.
   Water-relative hand velocity x2: auv0 (0.5, 0, 0), auv1 (0.6, 0.8, 0), auv2 (0, 0, 0.01 t) m/s.
+* With ``navigation_error`` (name, t) -> NED offset: the above is the ground truth
+  (/<v>/ground_truth/odom), and /<v>/odom and hand_state (what the vehicle believed) are moved by
+  the offset (same attitude), so every metric of the truth stays the one listed here.
 """
 import math
 
@@ -90,7 +93,7 @@ def _quat_pitch_roll(pitch_deg, roll_deg):
     return (0.0, 0.0, 0.0, 1.0)
 
 
-def _odom(store, name, k):
+def _odom(store, name, k, offset=(0.0, 0.0, 0.0)):
     t = k * DT
     rates = [0.0, 0.0, 0.0]
     pitch = roll = 0.0
@@ -103,7 +106,7 @@ def _odom(store, name, k):
         rates[2] = -0.3 if k == 250 else 0.0
         roll = 5.0 if k == 200 else 0.0
     qx, qy, qz, qw = _quat_pitch_roll(pitch, roll)
-    pose = make(store, 'geometry_msgs/msg/Pose', position=_point(store, body_position(name, t)),
+    pose = make(store, 'geometry_msgs/msg/Pose', position=_point(store, body_position(name, t) + offset),
                 orientation=make(store, 'geometry_msgs/msg/Quaternion', x=qx, y=qy, z=qz, w=qw))
     twist = make(store, 'geometry_msgs/msg/Twist',
                  linear=_point(store, (1.0, 0.0, 0.0), 'geometry_msgs/msg/Vector3'),
@@ -114,13 +117,13 @@ def _odom(store, name, k):
                 twist=make(store, 'geometry_msgs/msg/TwistWithCovariance', twist=twist))
 
 
-def _hand(store, name, k):
+def _hand(store, name, k, offset=(0.0, 0.0, 0.0)):
     t = k * DT
     saturated = np.array([name == 'auv0' and k < 50,
                           (name == 'auv1' and 100 <= k < 125) or (name == 'auv2' and 155 <= k < 165),
                           name == 'auv2' and 150 <= k < 160], dtype=bool)
     return make(store, 'fleet_msgs/msg/HandState', header=_header(store, t),
-                position_ned=_point(store, body_position(name, t) + HAND_OFFSET),
+                position_ned=_point(store, body_position(name, t) + HAND_OFFSET + offset),
                 velocity_water_ned=_point(store, hand_velocity_water(name, t), 'geometry_msgs/msg/Vector3'),
                 thrust_n=20.0, saturated=saturated,
                 failsafe=bool(name == 'auv1' and 500 <= k < 505))
@@ -166,9 +169,11 @@ def state_wall_ns(k):
 
 
 def write_synthetic_bag(store, path, vehicles=VEHICLES, steps=N, odom=True, hand=True,
-                        status=True, obstacles=True):
+                        status=True, obstacles=True, navigation_error=None):
     writer = Writer(path, version=9, storage_plugin=StoragePlugin.MCAP)
     writer.set_custom_data('scenario', 'synthetic')
+    if navigation_error is not None:
+        writer.set_custom_data('hand_length_m', '1.0')
     writer.open()
 
     def conn(topic, msgtype):
@@ -184,15 +189,20 @@ def write_synthetic_bag(store, path, vehicles=VEHICLES, steps=N, odom=True, hand
         put(c_path, WALL0, _path(store))
     c_odom = {v: conn(f'/{v}/odom', 'nav_msgs/msg/Odometry') for v in vehicles} if odom else {}
     c_hand = {v: conn(f'/{v}/hand_state', 'fleet_msgs/msg/HandState') for v in vehicles} if hand else {}
+    c_truth = {v: conn(f'/{v}/ground_truth/odom', 'nav_msgs/msg/Odometry') for v in vehicles} \
+        if navigation_error is not None else {}
     c_status = conn('/fleet/status', 'fleet_msgs/msg/FleetStatus') if status else None
     c_clock = conn('/clock', 'rosgraph_msgs/msg/Clock')
     for k in range(steps):
         wall = state_wall_ns(k)
         for v in vehicles:
+            offset = np.zeros(3) if navigation_error is None else np.asarray(navigation_error(v, k * DT), float)
             if odom:
-                put(c_odom[v], wall, _odom(store, v, k))
+                put(c_odom[v], wall, _odom(store, v, k, offset))
+            if v in c_truth:
+                put(c_truth[v], wall, _odom(store, v, k))
             if hand:
-                put(c_hand[v], wall, _hand(store, v, k))
+                put(c_hand[v], wall, _hand(store, v, k, offset))
         if status:
             put(c_status, wall, _status(store, k))
         put(c_clock, wall, make(store, 'rosgraph_msgs/msg/Clock', clock=_header(store, k * DT).stamp))

@@ -12,6 +12,8 @@ from fleet_common.fleet_parameters import PUBLISHER_DEPTH, TIME_MODES
 from fleet_common.parameter_spec import ParameterSpec
 from fleet_common.sources import CONTROLLER_NODE, DEFAULT_CHECK_PERIOD_S
 
+from .navigation import NAVIGATION_FIELDS, NAVIGATION_MODES
+
 _POSITIVE = (1e-6, 1e6)
 _READERS = (0, 1000)
 
@@ -69,6 +71,11 @@ SIMULATOR_PARAMETERS: List[ParameterSpec] = [
               'nodes that may publish <v>/wrench_cmd ({vehicle} = the vehicle)'),
     _start_up('source_check_period_s', DEFAULT_CHECK_PERIOD_S,
               'wall time between checks of who publishes on the inputs', *_POSITIVE, unit='s'),
+    _start_up('navigation.mode', 'ideal', "what <v>/odom carries: 'ideal' (the ground truth) or "
+              "'dead_reckoning' (each vehicle's DVL/INS estimate, auv_fleet_sim.navigation; "
+              '<v>/ground_truth/odom always carries the truth)', choices=NAVIGATION_MODES),
+    *[_start_up(f'navigation.{name}', default, f'dead_reckoning: {meaning}', low, high, unit=unit)
+      for name, (default, low, high, unit, meaning) in NAVIGATION_FIELDS.items()],
     ParameterSpec('faults.mute_odometry', None, 'fault injection (tests, drills): vehicles whose odom and '
                   'water_velocity are not published; settable at run time', value_type='str[]'),
 ]

@@ -1,8 +1,13 @@
 """fleet_sim: one simulator node that owns every vehicle of the fleet.
 
 Publishes (per vehicle ``<v>`` from the ``vehicles`` parameter):
-  <v>/odom            nav_msgs/Odometry     pose in world_ned, twist ground-referenced in <v>/base_link_frd
-  <v>/water_velocity  geometry_msgs/TwistStamped  velocity relative to water (DVL water track), body frame
+  <v>/odom               nav_msgs/Odometry  what the vehicle's navigation believes (navigation.*): pose in
+                         world_ned, twist ground-referenced in <v>/base_link_frd; with navigation.mode 'ideal'
+                         the ground truth itself (the same bytes as ground_truth/odom)
+  <v>/ground_truth/odom  nav_msgs/Odometry  the simulator's true state, the same encoding (for the recorder)
+  <v>/water_velocity  geometry_msgs/TwistStamped  velocity relative to water (DVL water track), body frame;
+                      the truth in both navigation modes (the navigation model's errors are on the position,
+                      attitude, rates and the ground-referenced velocity of odom)
 and /tf (tf2_msgs/TFMessage: world_ned -> <v>/base_link_frd for the whole fleet, one message per
 state step), /tf_static (map (ENU) -> world_ned, <v>/base_link_frd -> <v>/base_link (FLU)),
 /robot_description (std_msgs/String, latched: the LAUV's URDF, links base_link_frd and base_link,
@@ -57,6 +62,7 @@ from fleet_common.spin import run_nodes
 from fleet_common.qos import COMMAND_QOS, LATCHED_QOS, PROGRESS_QOS, STATE_PUB_QOS, TF_QOS, TF_STATIC_QOS
 from fleet_msgs.msg import ObstacleTrackArray
 
+from .navigation import DeadReckoning, NavigationConfig, navigation_rng
 from .parameters import SIMULATOR_PARAMETERS
 from .world import NS_PER_S, FleetWorld, LockstepBarrier, Obstacles, RecorderGate, initial_fleet_state
 
@@ -118,6 +124,9 @@ class FleetSimNode(Node):
         self.muted = set(self._array('faults.mute_odometry'))
         self.seed = config['seed']
         self.rng = np.random.default_rng(self.seed)   # the one source of randomness of the simulation
+        # The navigation draws from a stream of its own of the seed: the draws of self.rng stay as they are.
+        self.navigation = DeadReckoning(config['navigation'], len(self.names), navigation_rng(self.seed),
+                                        self.state_period_ns / NS_PER_S)
 
         self._init_topics()
         self.steady_clock = Clock(clock_type=ClockType.STEADY_TIME)
@@ -162,10 +171,14 @@ class FleetSimNode(Node):
         # State goes out and commands come in serialized (raw): see fleet_common.cdr.
         self.odom_pubs, self.water_pubs, self.wrench_subs = [], [], []
         self.odom_encoders = [cv.OdometryEncoder(name) for name in self.names]
+        self.truth_encoders = [cv.OdometryEncoder(name) for name in self.names]
         self.water_encoders = [cv.VectorPairEncoder(cv.body_frame(name)) for name in self.names]
         self.body_frames = [cv.body_frame(name) for name in self.names]
+        # Ground truth: the same encoding and QoS as odom; only the recorder reads it (see _init_startup).
+        self.truth_pubs = []
         for index, name in enumerate(self.names):
             self.odom_pubs.append(self.create_publisher(Odometry, f'/{name}/odom', STATE_PUB_QOS))
+            self.truth_pubs.append(self.create_publisher(Odometry, f'/{name}/ground_truth/odom', STATE_PUB_QOS))
             self.water_pubs.append(self.create_publisher(TwistStamped, f'/{name}/water_velocity', STATE_PUB_QOS))
             self.wrench_subs.append(self.create_subscription(
                 WrenchStamped, f'/{name}/wrench_cmd', lambda data, i=index: self._on_wrench(i, data),
@@ -196,6 +209,9 @@ class FleetSimNode(Node):
         extra = 1 if config['wait_for_recorder'] else 0
         self.startup_state_readers = config['startup_state_readers'] + extra
         self.startup_water_readers = config['startup_water_readers'] + extra
+        # Nobody but a recorder reads ground truth: the first step waits for it only with wait_for_recorder
+        # (every record profile keeps <v>/ground_truth/odom, fleet_analysis.topics).
+        self.startup_truth_readers = extra
         self.wait_for_recorder = config['wait_for_recorder']
         # The fleet streams every record profile takes, and /tf if this one does (see _startup_missing).
         self.recorder_pubs = {'/clock': self.clock_pub, '/diagnostics': self.diag_pub,
@@ -252,7 +268,8 @@ class FleetSimNode(Node):
             end_time_s=max(0.0, g('end_time_s')), current_ned=current,
             initial_position_ned=sized('initial.position_ned', 3), initial_euler_rad=sized('initial.euler_rad', 3),
             initial_surge_mps=sized('initial.surge_mps', 1), obstacles=_read_obstacles(values),
-            obstacle_period_s=g('obstacle_period_s'), source_check_period_s=g('source_check_period_s'))
+            obstacle_period_s=g('obstacle_period_s'), source_check_period_s=g('source_check_period_s'),
+            navigation=NavigationConfig.from_parameters(values))
 
     def _on_set_parameters(self, params):
         """Validate only; _after_set_parameters applies the set once it is accepted. The world is built at
@@ -335,7 +352,8 @@ class FleetSimNode(Node):
             lacks = [what for what, ok in (
                 ('command publisher', self.wrench_subs[i].get_publisher_count() > 0),
                 ('odometry readers', self.odom_pubs[i].get_subscription_count() >= self.startup_state_readers),
-                ('water velocity readers', self.water_pubs[i].get_subscription_count() >= self.startup_water_readers))
+                ('water velocity readers', self.water_pubs[i].get_subscription_count() >= self.startup_water_readers),
+                ('ground truth readers', self.truth_pubs[i].get_subscription_count() >= self.startup_truth_readers))
                 if not ok]
             if lacks:
                 missing.append(f'{name}: {", ".join(lacks)}')
@@ -456,6 +474,7 @@ class FleetSimNode(Node):
         t_ns = world.t_ns
         stamp = cv.ns_to_stamp(t_ns)
         eta, q, nu, omega = world.odometry_arrays()
+        eta_est, q_est, nu_est, omega_est = self.navigation.step(t_ns, eta, q, nu, omega)
         nu_r, omega_r = world.water_velocity_arrays()
         if self.end_time_ns and t_ns >= self.end_time_ns:
             self.finished = True
@@ -466,13 +485,19 @@ class FleetSimNode(Node):
         # answer). Real time: each vehicle's odometry and water velocity together, so its
         # controller answers at once.
         live = [i for i, name in enumerate(self.names) if name not in self.muted]
-        odometry = [(self.odom_pubs[i], self.odom_encoders[i].encode(t_ns, eta[i], q[i], nu[i], omega[i]))
-                    for i in live]
+        odometry = [(self.odom_pubs[i], self.odom_encoders[i].encode(t_ns, eta_est[i], q_est[i], nu_est[i],
+                                                                     omega_est[i])) for i in live]
         water = [(self.water_pubs[i], self.water_encoders[i].encode(t_ns, nu_r[i], omega_r[i])) for i in live]
         if self.time_mode == 'realtime':
             sends = [pair for both in zip(odometry, water) for pair in both]
         else:
             sends = odometry + water
+        # Then the truth of every vehicle, muted ones too (nobody in the loop waits for it, like /tf);
+        # ideal navigation: the odometry's own bytes.
+        same = dict(zip(live, (data for _, data in odometry))) if self.navigation.ideal else {}
+        sends += [(self.truth_pubs[i], same.get(i) or self.truth_encoders[i].encode(t_ns, eta[i], q[i], nu[i],
+                                                                                    omega[i]))
+                  for i in range(len(self.names))]
         for publisher, data in sends:
             publisher.publish(data)
         if self.last_obstacle_ns is None or t_ns - self.last_obstacle_ns >= self.obstacle_period_ns:

@@ -102,14 +102,16 @@ def first_difference(a: Mapping[str, List[bytes]], b: Mapping[str, List[bytes]])
     return None
 
 
-def odometry_states(bag_dir, names: List[str]):
-    """(steps, n, 13) [position, quaternion w x y z, linear, angular velocity] of every odometry."""
+def odometry_states(bag_dir, names: List[str], suffix: str = 'odom'):
+    """(steps, n, 13) [position, quaternion w x y z, linear, angular velocity] of every ``/<v>/<suffix>``
+    (odom: the navigation estimates; ground_truth/odom: the simulator's state)."""
     import numpy as np
     from rosbags.highlevel import AnyReader
     from .typestore import default_typestore
     rows: Dict[str, list] = {name: [] for name in names}
     with AnyReader([Path(bag_dir)], default_typestore=default_typestore()) as reader:
-        connections = [c for c in reader.connections if c.topic.endswith('/odom')]
+        wanted = {f'/{name}/{suffix}' for name in names}
+        connections = [c for c in reader.connections if c.topic in wanted]
         for connection, _, raw in reader.messages(connections=connections):
             m = reader.deserialize(raw, connection.msgtype)
             p, q = m.pose.pose.position, m.pose.pose.orientation
@@ -119,10 +121,12 @@ def odometry_states(bag_dir, names: List[str]):
     return np.stack([np.array(rows[name]) for name in names], axis=1)
 
 
-def closed_loop_states(records):
-    """The same (steps, n, 13) array from ``ClosedLoop.run(..., keep=True)``."""
+def closed_loop_states(records, truth: bool = False):
+    """The same (steps, n, 13) array from ``ClosedLoop.run(..., keep=True)``: the estimates (odom), or
+    with ``truth`` the simulator's states (ground_truth/odom)."""
     import numpy as np
-    return np.stack([np.column_stack((r.eta_ned, r.q_ned_body, r.nu_body, r.omega_body)) for r in records])
+    odometry = [r.truth if truth else (r.eta_ned, r.q_ned_body, r.nu_body, r.omega_body) for r in records]
+    return np.stack([np.column_stack(tuple(o)) for o in odometry])
 
 
 def first_state_difference(graph, core) -> Optional[str]:

@@ -106,6 +106,12 @@ def _at_stamps(t_ref, t, values):
     return out
 
 
+@dataclasses.dataclass
+class _Odometry:
+    """What judge_series reads of a MissionData: ``vehicle`` (e.g. the estimates instead of the truth)."""
+    vehicle: Mapping
+
+
 def judge_series(data, inputs: JudgeInputs) -> Optional[JudgeSeries]:
     """Hand points of every vehicle from its odometry on the union of stamps; None if none."""
     odom = [data.vehicle[n] for n in inputs.names if n in data.vehicle and len(data.vehicle[n].t)]
@@ -196,7 +202,8 @@ def _judge_summary(series: JudgeSeries, inputs: JudgeInputs, settle_s: float) ->
         return _num(np.max(x)) if len(x) else None
 
     return {
-        'source': 'hand points from /<v>/odom and h, path and slots from the scenario (fleet_analysis.judge)',
+        'source': 'hand points from /<v>/ground_truth/odom (a bag without it: /<v>/odom) and h, path and slots '
+                  'from the scenario (fleet_analysis.judge)',
         'hand_length_m': inputs.hand_length_m, 'samples': int(len(series.t)),
         'final_time_s': _num(series.t[k]), 'final_vehicles': int(series.present[k].sum()),
         'formation_error_final_m': _num(series.formation_error_m[k]),
@@ -206,12 +213,19 @@ def _judge_summary(series: JudgeSeries, inputs: JudgeInputs, settle_s: float) ->
     }
 
 
-def judge_metrics(data, scenario: Optional[Mapping], settle_s: float) -> Tuple[Dict, List[str]]:
-    """The metrics.json keys of the judge (None where it cannot tell) and notes saying why."""
+def judge_metrics(data, scenario: Optional[Mapping], settle_s: float,
+                  estimate: Optional[Mapping] = None) -> Tuple[Dict, List[str]]:
+    """The metrics.json keys of the judge (None where it cannot tell) and notes saying why.
+
+    ``data.vehicle``: the odometry the mission is judged on (the ground truth when the bag has it);
+    ``estimate``: {vehicle: VehicleData} of what the vehicles believed (odom), None when that is
+    ``data.vehicle`` itself. The *_final_estimate_m errors are the judge's on the estimates, and
+    judge_agreement compares the supervisor with them (it computed from the estimates)."""
     st = data.status if data.status is not None and len(data.status) else None
     m = {'formation_error_final_supervisor_m': _num(st.formation_error_m[-1]) if st else None,
          'path_error_final_supervisor_m': _num(st.path_error_m[-1]) if st else None,
          'formation_error_final_m': None, 'path_error_final_m': None,
+         'formation_error_final_estimate_m': None, 'path_error_final_estimate_m': None,
          'judge': None, 'judge_agreement': None}
     if scenario is None:
         return m, ['no scenario next to the bag: formation/path errors not recomputed '
@@ -227,9 +241,14 @@ def judge_metrics(data, scenario: Optional[Mapping], settle_s: float) -> Tuple[D
     m['judge'] = _judge_summary(series, inputs, settle_s)
     m['formation_error_final_m'] = m['judge']['formation_error_final_m']
     m['path_error_final_m'] = m['judge']['path_error_final_m']
+    seen = series if estimate is None else judge_series(_Odometry(estimate), inputs)
+    if seen is not None:
+        seen_summary = _judge_summary(seen, inputs, settle_s)
+        m['formation_error_final_estimate_m'] = seen_summary['formation_error_final_m']
+        m['path_error_final_estimate_m'] = seen_summary['path_error_final_m']
     notes = []
-    if st is not None:
-        m['judge_agreement'] = agreement(series, st, inputs)
+    if st is not None and seen is not None:
+        m['judge_agreement'] = agreement(seen, st, inputs)
         if m['judge_agreement']['agree'] is False:
             notes.append('the supervisor\'s own errors disagree with the recomputed ones: '
                          + ', '.join(m['judge_agreement']['mismatches']))

@@ -15,6 +15,14 @@ formation_error_final_m and path_error_final_m are recomputed from the odometry 
 scenario (fleet_analysis.independent_metrics); the supervisor's own figures from /fleet/status
 are beside them (*_supervisor_m) and judge_agreement says whether the two agree.
 
+Ground truth and navigation: when the bag has ``/<v>/ground_truth/odom``, every metric is taken
+on it (``MissionData.vehicle``: the true odometry, and the hand points of hand_state moved by the
+navigation error to where the true hand points were), and ``MissionData.estimate`` keeps what the
+vehicles believed (``/<v>/odom``, hand_state as reported): the navigation errors
+(``navigation_error``) and the final errors as the estimates see them (``*_final_estimate_m``)
+come from it, and judge_agreement compares the supervisor with the estimates it was given. A bag
+without ground truth (recorded before it existed) has only odom, which then was the truth.
+
 Time axes: sim time in seconds from the header stamps; wall time from the bag's log
 times (receive time at the recorder), or, for a bag on sim time (custom_data ``log_time:
 sim``), from the recorder's ``wall_time_s`` and ``real_time_factor``. Frames: NED (x north, y east, z down).
@@ -54,6 +62,7 @@ MARKER_PERIOD_S = 50.0
 ALIGN_MAX_GAP_S = 1.0
 
 ODOM_TYPE = 'nav_msgs/msg/Odometry'
+TRUTH_SUFFIX = 'ground_truth/odom'
 HAND_TYPE = 'fleet_msgs/msg/HandState'
 STATUS_TYPE = 'fleet_msgs/msg/FleetStatus'
 OBSTACLES_TYPE = 'fleet_msgs/msg/ObstacleTrackArray'
@@ -172,6 +181,9 @@ class MissionData:
     custom_data: Dict[str, str]
     storage: Optional[str]
     notes: List[str] = dataclasses.field(default_factory=list)
+    # What the vehicles' navigation believed (/<v>/odom, hand_state as reported) when ``vehicle`` is
+    # the ground truth (/<v>/ground_truth/odom); None for a bag without ground truth.
+    estimate: Optional[Dict[str, VehicleData]] = None
     # The last key-values of each /diagnostics status, by (status name, hardware id).
     diagnostic_values: Dict[Tuple[str, str], Dict[str, str]] = dataclasses.field(default_factory=dict)
     # Recorded messages left out (fleet_analysis.recorded), per topic, and the last reason of each.
@@ -200,8 +212,9 @@ def _xyz(v) -> Tuple[float, float, float]:
 
 
 def _vehicle_of(topic: str, suffix: str) -> Optional[str]:
-    parts = topic.strip('/').split('/')
-    return parts[0] if len(parts) == 2 and parts[1] == suffix else None
+    """The vehicle of '/<vehicle>/<suffix>' (the suffix may have a '/'), else None."""
+    vehicle, _, rest = topic.strip('/').partition('/')
+    return vehicle if vehicle and rest == suffix else None
 
 
 def _sorted_by_time(t: List[float], *columns):
@@ -219,10 +232,15 @@ def load_mission(bag_dir) -> MissionData:
         raw = _read_messages(reader, recorded.Timeline(custom), rejections)
     finally:
         reader.close()
-    status_msgs, obstacle_msgs = _on_timeline(raw.odom, raw.hand, raw.status, raw.obstacles, custom, rejections)
+    status_msgs, obstacle_msgs = _on_timeline(raw, custom, rejections)
     kept_log = [raw.state_log_ns[id(m)] for m in itertools.chain(status_msgs, *raw.odom.values(),
                                                                  *raw.hand.values())]
     vehicle = _vehicle_data(raw.odom, raw.hand)
+    estimate, truth_notes = None, []
+    if raw.truth:
+        estimate = vehicle
+        vehicle = _vehicle_data(raw.truth, {})
+        truth_notes = true_hand_points(vehicle, estimate, custom)
     status = _status_data(status_msgs) if status_msgs else None
     names: List[str] = list(status.vehicle_names) if status is not None else []
     names += sorted(n for n in vehicle if n not in names)
@@ -237,7 +255,8 @@ def load_mission(bag_dir) -> MissionData:
         log_span_ns=None if raw.log_lo is None else (int(raw.log_lo), int(raw.log_hi)),
         state_log_span_ns=(int(min(kept_log)), int(max(kept_log))) if kept_log else None,
         sim_span_s=_sim_span(vehicle, status), custom_data={str(k): str(v) for k, v in custom.items()},
-        storage=storage, notes=rejections.notes(), diagnostic_values=raw.diagnostic_values,
+        storage=storage, notes=rejections.notes() + truth_notes, estimate=estimate,
+        diagnostic_values=raw.diagnostic_values,
         rejected_recorded=dict(rejections.counts), rejection_reasons=dict(rejections.reasons))
 
 
@@ -258,6 +277,7 @@ def _open_reader(bag_dir: Path):
 class _RawMission:
     """The accepted messages of a bag, by kind, before they become arrays."""
     odom: Dict[str, list] = dataclasses.field(default_factory=dict)
+    truth: Dict[str, list] = dataclasses.field(default_factory=dict)     # ground_truth/odom
     hand: Dict[str, list] = dataclasses.field(default_factory=dict)
     status: list = dataclasses.field(default_factory=list)
     obstacles: list = dataclasses.field(default_factory=list)
@@ -274,6 +294,8 @@ class _RawMission:
             self.state_log_ns[id(msg)] = log_ns
         if what == 'odom':
             self.odom.setdefault(vehicle, []).append(msg)
+        elif what == 'truth':
+            self.truth.setdefault(vehicle, []).append(msg)
         elif what == 'hand':
             self.hand.setdefault(vehicle, []).append(msg)
         elif what == 'status':
@@ -291,6 +313,8 @@ def _message_kind(topic: str, msgtype: str) -> Optional[Tuple[str, Optional[str]
     """(kind, vehicle) of a topic the report reads, None for the others."""
     if msgtype == ODOM_TYPE and _vehicle_of(topic, 'odom'):
         return 'odom', _vehicle_of(topic, 'odom')
+    if msgtype == ODOM_TYPE and _vehicle_of(topic, TRUTH_SUFFIX):
+        return 'truth', _vehicle_of(topic, TRUTH_SUFFIX)
     if msgtype == HAND_TYPE and _vehicle_of(topic, 'hand_state'):
         return 'hand', _vehicle_of(topic, 'hand_state')
     fleet = {(STATUS_TOPIC, STATUS_TYPE): 'status', (OBSTACLES_TOPIC, OBSTACLES_TYPE): 'obstacles',
@@ -377,7 +401,8 @@ def _sim_span(vehicle: Dict[str, VehicleData], status: Optional[StatusData]):
 
 
 #: The nodes' checks of each kind of recorded message (fleet_analysis.recorded).
-_CHECKS = {'odom': recorded.odometry_problem, 'hand': lambda msg, _: recorded.hand_state_problem(msg),
+_CHECKS = {'odom': recorded.odometry_problem, 'truth': recorded.odometry_problem,
+           'hand': lambda msg, _: recorded.hand_state_problem(msg),
            'status': lambda msg, _: recorded.status_problem(msg),
            'obstacles': lambda msg, _: recorded.obstacles_problem(msg)}
 
@@ -401,18 +426,52 @@ def _accepted(reader, conn, raw, what: str, vehicle: Optional[str], timeline: re
     return msg
 
 
-def _on_timeline(odom: Dict[str, list], hand: Dict[str, list], status_msgs: list, obstacle_msgs: list,
-                 custom: Dict[str, str], rejections: recorded.Rejections):
+def _on_timeline(raw: _RawMission, custom: Dict[str, str], rejections: recorded.Rejections):
     """One track per vehicle (in place) and one status and obstacle list per step."""
     hand_speed = recorded.hand_speed_bound_mps(custom)
-    for name in odom:
-        odom[name] = recorded.keep_on_track(f'/{name}/odom', odom[name], lambda m: _xyz(m.pose.pose.position),
-                                            validation.MAX_SPEED_MPS, rejections)
-    for name in hand:
-        hand[name] = recorded.keep_on_track(f'/{name}/hand_state', hand[name], lambda m: _xyz(m.position_ned),
-                                            hand_speed, rejections)
-    return (recorded.first_per_stamp(STATUS_TOPIC, status_msgs, rejections),
-            recorded.first_per_stamp(OBSTACLES_TOPIC, obstacle_msgs, rejections))
+    for suffix, series in (('odom', raw.odom), (TRUTH_SUFFIX, raw.truth)):
+        for name in series:
+            series[name] = recorded.keep_on_track(f'/{name}/{suffix}', series[name],
+                                                  lambda m: _xyz(m.pose.pose.position), validation.MAX_SPEED_MPS,
+                                                  rejections)
+    for name in raw.hand:
+        raw.hand[name] = recorded.keep_on_track(f'/{name}/hand_state', raw.hand[name],
+                                                lambda m: _xyz(m.position_ned), hand_speed, rejections)
+    return (recorded.first_per_stamp(STATUS_TOPIC, raw.status, rejections),
+            recorded.first_per_stamp(OBSTACLES_TOPIC, raw.obstacles, rejections))
+
+
+def _odometry_hand_points(v: VehicleData, t: np.ndarray, h: float) -> Tuple[np.ndarray, np.ndarray]:
+    """Hand points (16) of a vehicle's odometry at the stamps t: (points, valid)."""
+    from auv_model.lauv import rotation_matrices
+    pose, valid = align(t, v.t, np.column_stack((v.position, v.quaternion)))
+    pose[~valid] = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0)
+    rotation = rotation_matrices(unit_quaternions(pose[:, [6, 3, 4, 5]]))
+    return pose[:, :3] + h * rotation[:, :, 0], valid
+
+
+def true_hand_points(truth: Dict[str, VehicleData], estimate: Dict[str, VehicleData],
+                     custom: Dict[str, str]) -> List[str]:
+    """Each vehicle's hand_state as the truth saw it (into ``truth``): the reported hand point (the
+    controller's, from the estimate) plus x1(ground truth) - x1(odom) at its stamp (exactly 0 with ideal
+    navigation; 0 where either odometry is unknown at the stamp). Notes on what could not be done."""
+    try:
+        h = float(custom['hand_length_m'])
+    except (KeyError, ValueError):
+        h = 0.0
+    notes = [] if 'hand_length_m' in custom else [
+        'no hand_length_m in the bag: the true hand points are moved by the body origin\'s navigation error only']
+    for name, seen in estimate.items():
+        v = truth.setdefault(name, VehicleData(name))
+        for field in ('hand_t', 'hand_position', 'hand_velocity_water', 'thrust_n', 'saturated', 'failsafe'):
+            setattr(v, field, getattr(seen, field))
+        if not len(seen.hand_t):
+            continue
+        true_x1, known = _odometry_hand_points(v, seen.hand_t, h)
+        seen_x1, seen_known = _odometry_hand_points(seen, seen.hand_t, h)
+        error = np.where((known & seen_known)[:, None], true_x1 - seen_x1, 0.0)
+        v.hand_position = seen.hand_position + error
+    return notes
 
 
 def trust_metrics(data: MissionData) -> dict:
@@ -709,10 +768,10 @@ def compute_metrics(data: MissionData, d_colav_m: Optional[float] = None,
     }
     notes = list(data.notes)
     for family in (_time_metrics, _status_metrics, _distance_metrics, _obstacle_metrics,
-                   _attitude_metrics, _actuator_metrics, _bag_metrics):
+                   _attitude_metrics, _actuator_metrics, _navigation_metrics, _bag_metrics):
         family(data, m, notes)
     from .independent_metrics import judge_metrics
-    judged, judge_notes = judge_metrics(data, scenario, SETTLE_S)
+    judged, judge_notes = judge_metrics(data, scenario, SETTLE_S, estimate=data.estimate)
     m.update(judged)
     notes += judge_notes
     from .theorem4_report import theorem4_metrics
@@ -866,6 +925,34 @@ def _actuator_metrics(data: MissionData, m: dict, notes: List[str]) -> None:
     m['seed'] = _int_or_none(data.custom_data.get('seed'))
     m.update(determinism_metrics(data))
     m.update(trust_metrics(data))
+
+
+def navigation_errors(truth: VehicleData, seen: VehicleData) -> Optional[dict]:
+    """One vehicle's navigation error (odom against ground truth at the truth's stamps): max and final of
+    the horizontal and 3D position error [m]; None without both series."""
+    if not len(truth.t) or not len(seen.t):
+        return None
+    at, valid = align(truth.t, seen.t, seen.position)
+    if not valid.any():
+        return None
+    error = at[valid] - truth.position[valid]
+    horizontal, full = np.hypot(error[:, 0], error[:, 1]), np.linalg.norm(error, axis=1)
+    return {'max_horizontal_m': _num(np.max(horizontal)), 'final_horizontal_m': _num(horizontal[-1]),
+            'max_3d_m': _num(np.max(full)), 'final_3d_m': _num(full[-1]), 'samples': int(valid.sum())}
+
+
+def _navigation_metrics(data: MissionData, m: dict, notes: List[str]) -> None:
+    """How far each vehicle's own navigation (odom) was from the truth (ground_truth/odom)."""
+    per = {}
+    if data.estimate is not None:
+        per = {name: navigation_errors(data.vehicle[name], data.estimate[name]) for name in data.vehicles
+               if name in data.estimate}
+        per = {name: e for name, e in per.items() if e is not None}
+    else:
+        notes.append('no ground_truth/odom in the bag: odom is taken as the truth, navigation error unknown')
+    m['navigation_error'] = per or None
+    for key in ('max_horizontal_m', 'final_horizontal_m', 'max_3d_m', 'final_3d_m'):
+        m[f'navigation_error_{key}'] = max(e[key] for e in per.values()) if per else None
 
 
 def _bag_metrics(data: MissionData, m: dict, notes: List[str]) -> None:

@@ -134,6 +134,41 @@ def test_saturation_and_failsafe(metrics):
     assert metrics['failsafe_s']['per_vehicle'] == pytest.approx({'auv0': 0.0, 'auv1': 1.0, 'auv2': 0.0})
 
 
+def drift(name, t):
+    """The synthetic navigation error: auv1 drifts north-east 0.01 m/s per axis and 0.02 m/s down (and is
+    put right at 100 s), the others know their state."""
+    return (0.01 * t, 0.01 * t, 0.02 * t) if name == 'auv1' and t < 100.0 else (0.0, 0.0, 0.0)
+
+
+@pytest.fixture(scope='module')
+def drifting(typestore, tmp_path_factory):
+    bag = write_synthetic_bag(typestore, tmp_path_factory.mktemp('drifting') / 'bag', navigation_error=drift)
+    return load_mission(bag), compute_metrics(load_mission(bag), d_colav_m=4.0, exit_reason='time limit')
+
+
+def test_with_ground_truth_the_mission_is_judged_on_it(drifting, metrics):
+    data, judged = drifting
+    np.testing.assert_allclose(data.vehicle['auv1'].position[400], [80.0, 0.0, 0.0], atol=1e-9)
+    np.testing.assert_allclose(data.estimate['auv1'].position[400], [80.8, 0.8, 1.6], atol=1e-9)
+    np.testing.assert_allclose(data.vehicle['auv1'].hand_position[400], [81.0, 0.5, 0.0], atol=1e-9)
+    np.testing.assert_allclose(data.estimate['auv1'].hand_position[400], [81.8, 1.3, 1.6], atol=1e-9)
+    for key in ('min_inter_vehicle_distance_m', 'min_inter_vehicle_distance_time_s', 'below_d_colav_s',
+                'min_inter_vehicle_distance_body_m', 'min_obstacle_clearance_m', 'max_pitch_deg'):
+        assert judged[key] == pytest.approx(metrics[key]), key
+
+
+def test_navigation_error_per_vehicle_max_and_final(drifting):
+    _, judged = drifting
+    auv1 = judged['navigation_error']['auv1']
+    t_max = 99.8                                   # the last sample before the fix at 100 s
+    assert auv1['max_horizontal_m'] == pytest.approx(0.01 * t_max * math.sqrt(2))
+    assert auv1['max_3d_m'] == pytest.approx(0.01 * t_max * math.sqrt(6))
+    assert auv1['final_horizontal_m'] == 0.0 and auv1['final_3d_m'] == 0.0
+    assert judged['navigation_error']['auv0']['max_3d_m'] == 0.0
+    assert judged['navigation_error_max_3d_m'] == pytest.approx(0.01 * t_max * math.sqrt(6))
+    assert not any('ground_truth' in note for note in judged['notes'])
+
+
 def test_metrics_are_strict_json(metrics):
     text = json.dumps(metrics, allow_nan=False)
     assert json.loads(text) == metrics
@@ -153,7 +188,8 @@ def test_write_report(synthetic_bag, tmp_path):
     assert on_disk == result
     assert result['scenario'] == 'straight-lines' and result['exit_code'] == 0
     assert result['figures'] == {'trajectories': 'trajectories.png', 'timeseries': 'timeseries.png'}
-    assert len(result['notes']) == 1 and 'no scenario' in result['notes'][0]
+    assert len(result['notes']) == 2 and 'no scenario' in result['notes'][1]
+    assert 'no ground_truth/odom' in result['notes'][0] and result['navigation_error'] is None
     _assert_png(out / 'trajectories.png')
     _assert_png(out / 'timeseries.png')
 

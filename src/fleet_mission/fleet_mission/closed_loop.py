@@ -3,7 +3,9 @@
 ``ClosedLoop.step()`` does, for one state period, exactly what the graph does in lockstep,
 through the same functions the nodes call:
 
-1. the simulator's state at t (``FleetWorld``), and its obstacle tracks when they are due;
+1. the simulator's state at t (``FleetWorld``), each vehicle's navigation estimate of it
+   (``DeadReckoning``, the simulator's generator and order: what ``/<v>/odom`` carries), and its
+   obstacle tracks when they are due;
 2. the supervisor: hand points from odometry (``hand_points_from_odometry``, eq. (16)), an
    NSB update when one is due at its rate (``supervisor_update_due``, ``NsbSupervisor.step``
    with the tracks of ``TrackHistory.at``), zero-order hold in between;
@@ -20,10 +22,11 @@ from __future__ import annotations
 
 import dataclasses
 import time
-from typing import List, Optional
+from typing import List, NamedTuple, Optional
 
 import numpy as np
 
+from auv_fleet_sim.navigation import DeadReckoning, NavigationConfig, navigation_rng
 from auv_fleet_sim.world import FleetWorld, Obstacles, initial_fleet_state
 from auv_model.kinematics import hand_points_from_odometry
 from auv_model.lauv import LauvModel
@@ -38,9 +41,18 @@ from nsb_controller.tracks import TrackHistory
 from fleet_scenario import scenario as scn
 
 
+class Odometry(NamedTuple):
+    """The fleet's odometry of one step, as ``/<v>/odom`` or ``/<v>/ground_truth/odom`` carry it."""
+    eta_ned: np.ndarray          # (n,3)
+    q_ned_body: np.ndarray       # (n,4) w, x, y, z
+    nu_body: np.ndarray          # (n,3) ground-referenced
+    omega_body: np.ndarray       # (n,3)
+
+
 @dataclasses.dataclass
 class StepRecord:
-    """What one step of the loop produced, as the graph's topics carry it (stamp t_ns)."""
+    """What one step of the loop produced, as the graph's topics carry it (stamp t_ns): the odometry
+    fields are the vehicles' navigation estimates (/<v>/odom), ``truth`` the simulator's state."""
     t_ns: int
     eta_ned: np.ndarray          # (n,3) body origins (odometry)
     q_ned_body: np.ndarray       # (n,4) w, x, y, z
@@ -54,6 +66,7 @@ class StepRecord:
     saturated: Optional[np.ndarray] = None          # (n,3) bool: thrust, pitch, yaw clipped
     failsafe: Optional[np.ndarray] = None           # (n,) bool: the failsafe output was commanded
     obstacle_rows: Optional[np.ndarray] = None      # (m,8) tracks published at t, else None
+    truth: Optional[Odometry] = None                # /<v>/ground_truth/odom (ideal navigation: the same arrays)
 
 
 def scenario_obstacles(data) -> Obstacles:
@@ -97,6 +110,8 @@ class ClosedLoop:
         self.world = FleetWorld(plant, self.names, state, np.array(sim['current_ned'], float),
                                 scenario_obstacles(scenario.data), 1.0 / sim['physics_rate_hz'], sim['actuation'])
         self.period_ns = int(round(NS_PER_S / sim['state_rate_hz']))
+        self.navigation = DeadReckoning(NavigationConfig.from_parameters(sim), n, navigation_rng(sim['seed']),
+                                        self.period_ns / NS_PER_S)
         self.supervisor_period_ns = int(round(NS_PER_S / sup['rate_hz']))
         self.obstacle_period_ns = int(round(sim['obstacle_period_s'] * NS_PER_S))
         self.tracks = TrackHistory()
@@ -109,7 +124,8 @@ class ClosedLoop:
         """One lockstep step: state at t -> supervisor -> controllers -> plant to t + T."""
         clock = time.perf_counter
         t_ns = self.world.t_ns
-        eta, q, nu, omega = (a.copy() for a in self.world.odometry_arrays())
+        truth = Odometry(*(a.copy() for a in self.world.odometry_arrays()))
+        eta, q, nu, omega = self.navigation.step(t_ns, *truth)    # what the vehicles know: odom
         nu_r, omega_r = (a.copy() for a in self.world.water_velocity_arrays())   # C order, as a message gives
         a = clock()
         status = self._supervise(t_ns, eta, q, nu, omega, nu_r, omega_r)
@@ -124,7 +140,8 @@ class ClosedLoop:
         self.cpu_s['nsb'] += b - a
         self.cpu_s['hand_controller'] += c - b
         self.cpu_s['physics'] += e - c
-        return StepRecord(t_ns, eta, q, nu, omega, self.mu_ned.copy(), tau, status, x1, saturated, failsafe, tracks)
+        return StepRecord(t_ns, eta, q, nu, omega, self.mu_ned.copy(), tau, status, x1, saturated, failsafe, tracks,
+                          truth)
 
     def _supervise(self, t_ns, eta, q, nu, omega, nu_r, omega_r) -> Optional[NsbOutput]:
         if not supervisor_update_due(t_ns, self.last_update_ns, self.supervisor_period_ns):

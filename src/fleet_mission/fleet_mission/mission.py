@@ -51,7 +51,7 @@ RECORDER_NICE = -5
 STAY_AT_END = ('-p', 'exit_at_end:=false')
 #: Per-vehicle streams of the simulator and the controllers: one message every step, so the
 #: recorder's progress over them (with /clock and /tf) is what holds the lockstep clock.
-PROGRESS_VEHICLE_TOPICS = ('odom', 'water_velocity', 'wrench_cmd', 'hand_state')
+PROGRESS_VEHICLE_TOPICS = ('odom', 'ground_truth/odom', 'water_velocity', 'wrench_cmd', 'hand_state')
 #: The process of the single layout (mission.process_layout: single), as fleet_mission names it.
 CONTAINER = 'fleet_container'
 #: Wall time the recorder may take, after the last step, to hold it on every stream.

@@ -109,6 +109,7 @@ FLEET_TOPIC_TYPES: Dict[str, str] = {
 #: Topics of each vehicle ``/<name>/<suffix>``, with their types.
 VEHICLE_TOPIC_TYPES: Dict[str, str] = {
     'odom': 'nav_msgs/msg/Odometry',
+    'ground_truth/odom': 'nav_msgs/msg/Odometry',
     'water_velocity': 'geometry_msgs/msg/TwistStamped',
     'wrench_cmd': 'geometry_msgs/msg/WrenchStamped',
     'hand_accel_cmd': 'geometry_msgs/msg/AccelStamped',
@@ -198,10 +199,12 @@ def known_topic_type(topic: str) -> Optional[str]:
     topic = normalize_topic(topic)
     if topic in FLEET_TOPIC_TYPES:
         return FLEET_TOPIC_TYPES[topic]
-    parts = topic.strip('/').split('/')
-    if len(parts) == 2 and parts[1] in VEHICLE_TOPIC_TYPES:
-        return VEHICLE_TOPIC_TYPES[parts[1]]
-    return None
+    return VEHICLE_TOPIC_TYPES.get(_vehicle_suffix(topic))
+
+
+def _vehicle_suffix(topic: str) -> str:
+    """'<suffix>' of '/<vehicle>/<suffix>' (a suffix may have a '/': ground_truth/odom)."""
+    return topic.strip('/').partition('/')[2]
 
 
 def vehicle_topics(vehicles: Iterable[str], fleet: bool = True) -> Dict[str, str]:
@@ -239,8 +242,7 @@ def _history_topic(topic: str) -> bool:
     a few steps after it matched (the first states of a mission went missing); a transient-local
     reader is sent the writer's history instead."""
     topic = normalize_topic(topic)
-    parts = topic.strip('/').split('/')
-    return topic in ('/fleet/status', '/clock') or (len(parts) == 2 and parts[1] in VEHICLE_TOPIC_TYPES)
+    return topic in ('/fleet/status', '/clock') or _vehicle_suffix(topic) in VEHICLE_TOPIC_TYPES
 
 
 def qos_for_topic(topic: str) -> QoSProfile:

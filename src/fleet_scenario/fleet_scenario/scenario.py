@@ -19,6 +19,7 @@ from typing import Any, Dict, List, Mapping, Optional, Tuple
 import numpy as np
 import yaml
 
+from auv_fleet_sim.navigation import NAVIGATION_FIELDS
 from auv_fleet_sim.parameters import SIMULATOR_PARAMETERS
 from fleet_common import sources as src
 from fleet_common.parameter_spec import ParameterSpec, type_of
@@ -191,6 +192,7 @@ SCHEMA: Dict[str, Any] = {
         'startup_timeout_s': P('simulator', 'startup_timeout_s'),
         'recorder_max_lag_steps': P('simulator', 'recorder_max_lag_steps'),
     },
+    'navigation': {name: P('simulator', f'navigation.{name}') for name in ('mode', *NAVIGATION_FIELDS)},
     'mission': {
         'duration_s': F(0.1, 1e6, REQUIRED, 'sim time limit [s]'),
         'end_xi': F(-1e9, 1e9, None, 'stop when the path parameter reaches this (null = time limit only)',
@@ -758,6 +760,7 @@ def simulator_parameters(scenario: Scenario) -> Dict[str, Any]:
         'initial.position_ned': [float(c) for row in scenario.initial_body_positions() for c in row],
         'initial.euler_rad': [c for _ in range(n) for c in (0.0, 0.0, yaw)],
         'initial.surge_mps': [d['initial']['surge_mps']] * n,
+        **{f'navigation.{name}': value for name, value in d['navigation'].items()},
     }
     if obstacles:  # ROS parameter files cannot type an empty list: leave them out when empty
         params.update({

@@ -45,6 +45,10 @@ SCENARIO = {
     'simulation': {'time_mode': 'realtime', 'physics_rate_hz': 120.0, 'state_rate_hz': 8.0,
                    'lockstep_timeout_s': 1.7, 'obstacle_period_s': 0.7, 'startup_timeout_s': 45.0,
                    'recorder_max_lag_steps': 7},
+    'navigation': {'mode': 'dead_reckoning', 'velocity_noise_mps': 0.011, 'velocity_scale_error': 0.0021,
+                   'heading_bias_rad': -0.0031, 'heading_noise_rad': 0.0041, 'depth_noise_m': 0.051,
+                   'attitude_noise_rad': 0.0061, 'rate_noise_radps': 0.0071, 'fix_period_s': 61.0,
+                   'fix_accuracy_m': 2.1, 'fix_delay_s': 1.1},
     'mission': {'duration_s': 123.05, 'end_xi': 250.0, 'record': False, 'wall_timeout_s': 900.0,
                 'process_layout': 'grouped', 'record_profile': 'states'},
 }
@@ -115,6 +119,7 @@ MAPPING = {
     # The last step: the duration rounded up to a whole state period (8 Hz: 0.125 s).
     'mission.duration_s': [(SIM, 'end_time_s', 123.125), (SUP, 'end_time_s', 123.125), (CTRL, 'end_time_s', 123.125)],
     'seed': [(SIM, 'seed', 4242)],
+    **{f'navigation.{name}': [(SIM, f'navigation.{name}', value)] for name, value in SCENARIO['navigation'].items()},
 }
 # Fields no node parameter carries, and who uses them instead.
 NOT_NODE_PARAMETERS = {

@@ -21,7 +21,8 @@ import numpy as np
 from fleet_scenario import scenario as scn
 from ..closed_loop import NS_PER_S, ClosedLoop, StepRecord
 from fleet_analysis.topics import STEPPED_SUFFIXES
-from fleet_analysis.report import MissionData, ObstacleData, StatusData, VehicleData, compute_metrics, json_safe
+from fleet_analysis.report import (MissionData, ObstacleData, StatusData, VehicleData, compute_metrics, json_safe,
+                                   true_hand_points)
 
 #: metrics.json fields that only a recording of the ROS graph has: the wall clock of the graph, the
 #: bag and its storage, and what the bag holds or lost (message counts include /clock, /diagnostics and
@@ -55,10 +56,13 @@ def run_loop(scenario: scn.Scenario) -> Tuple[ClosedLoop, List[StepRecord], str]
             return loop, records, 'end_xi reached'
 
 
-def _stacked(records: List[StepRecord]) -> Dict[str, np.ndarray]:
-    """Each per-step field as one (steps, n, ...) array."""
+def _stacked(records: List[StepRecord], truth: bool = False) -> Dict[str, np.ndarray]:
+    """Each per-step field as one (steps, n, ...) array; with ``truth`` the odometry is the ground truth's."""
     fields = ('eta_ned', 'q_ned_body', 'nu_body', 'omega_body', 'hand_position_ned', 'tau', 'saturated', 'failsafe')
-    return {f: np.stack([getattr(r, f) for r in records]) for f in fields}
+    steps = {f: np.stack([getattr(r, f) for r in records]) for f in fields}
+    if truth:
+        steps.update({f: np.stack([getattr(r.truth, f) for r in records]) for f in fields[:4]})
+    return steps
 
 
 def _vehicle(name: str, i: int, t: np.ndarray, steps: Dict[str, np.ndarray]) -> VehicleData:
@@ -129,8 +133,10 @@ def mission_data(scenario: scn.Scenario, loop: ClosedLoop, records: List[StepRec
                  run_dir: Optional[Path] = None) -> MissionData:
     """The closed loop's records as the report's MissionData (what load_mission reads from a bag)."""
     t = np.array([stamp_s(r.t_ns) for r in records])
-    steps = _stacked(records)
-    vehicles = {name: _vehicle(name, i, t, steps) for i, name in enumerate(loop.names)}
+    steps, true_steps = _stacked(records), _stacked(records, truth=True)
+    # As the report reads a bag: the truth (ground_truth/odom) judges, the estimates (odom) beside it.
+    estimate = {name: _vehicle(name, i, t, steps) for i, name in enumerate(loop.names)}
+    vehicles = {name: _vehicle(name, i, t, true_steps) for i, name in enumerate(loop.names)}
     status = _status(loop, records)
     lo, hi = loop.supervisor.config.path.xi_search_interval
     path = np.asarray(loop.supervisor.config.path.position(np.linspace(lo, hi, PATH_SAMPLES)), float)
@@ -145,12 +151,13 @@ def mission_data(scenario: scn.Scenario, loop: ClosedLoop, records: List[StepRec
               'state_rate_hz': str(d['simulation']['state_rate_hz']),
               # the loop computes every step up to the last: the recording of it is complete
               'end_time_s': repr(records[-1].t_ns / NS_PER_S), 'end_complete': 'true'}
+    true_hand_points(vehicles, estimate, custom)
     return MissionData(
         bag_dir=run_dir or Path('.'), vehicles=list(loop.names), vehicle=vehicles, status=status,
         obstacles=_obstacles(loop, records), path=path, message_counts=counts, topic_types={},
         log_span_ns=None, state_log_span_ns=None,
         sim_span_s=(float(min(a[0] for a in stamps)), float(max(a[-1] for a in stamps))),
-        custom_data=custom, storage=None)
+        custom_data=custom, storage=None, estimate=estimate)
 
 
 def core_metrics(scenario: scn.Scenario, scenario_mapping: Optional[dict] = None
