@@ -28,7 +28,6 @@ def acoustic(scenario: scn.Scenario) -> bool:
     return scenario.data['comms']['mode'] == 'acoustic'
 
 
-
 def write_params_files(scenario: scn.Scenario, params_dir: Path, seed: Optional[int] = None) -> Dict[str, Path]:
     """{'fleet_sim' | 'controller' | 'supervisor': file} in ``params_dir`` ('topside' and 'link' instead of
     'supervisor' over the acoustic link); ``seed`` replaces the scenario's."""
