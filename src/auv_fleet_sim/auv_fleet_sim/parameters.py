@@ -40,6 +40,8 @@ SIMULATOR_PARAMETERS: List[ParameterSpec] = [
               '(controller + supervisor = 2; a recorder announces itself, see wait_for_recorder)', *_READERS),
     _start_up('startup_water_readers', 1, 'matched readers each water_velocity topic needs before the first '
               'state (the controller = 1)', *_READERS),
+    _start_up('startup_truth_readers', 0, 'matched readers each ground_truth/odom topic needs before the first '
+              'state besides a recorder (the acoustic link = 1: the range sound travels)', *_READERS),
     _start_up('wait_for_recorder', False, 'wait for the recorder: its latched /fleet_recorder/ready (sent once it '
               'is matched to every topic it records) before the first step and, in lockstep, its '
               '/fleet_recorder/progress before each step (recorder_max_lag_steps)'),

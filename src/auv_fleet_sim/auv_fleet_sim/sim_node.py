@@ -209,9 +209,9 @@ class FleetSimNode(Node):
         extra = 1 if config['wait_for_recorder'] else 0
         self.startup_state_readers = config['startup_state_readers'] + extra
         self.startup_water_readers = config['startup_water_readers'] + extra
-        # Nobody but a recorder reads ground truth: the first step waits for it only with wait_for_recorder
-        # (every record profile keeps <v>/ground_truth/odom, fleet_analysis.topics).
-        self.startup_truth_readers = extra
+        # Ground truth is read by a recorder (every record profile keeps <v>/ground_truth/odom,
+        # fleet_analysis.topics) and by the acoustic link (startup_truth_readers).
+        self.startup_truth_readers = config['startup_truth_readers'] + extra
         self.wait_for_recorder = config['wait_for_recorder']
         # The fleet streams every record profile takes, and /tf if this one does (see _startup_missing).
         self.recorder_pubs = {'/clock': self.clock_pub, '/diagnostics': self.diag_pub,
@@ -261,6 +261,7 @@ class FleetSimNode(Node):
             lockstep_timeout_s=g('lockstep_timeout_s'), startup_delay_s=g('startup_delay_s'),
             startup_timeout_s=g('startup_timeout_s'), startup_state_readers=max(1, int(g('startup_state_readers'))),
             startup_water_readers=max(0, int(g('startup_water_readers'))),
+            startup_truth_readers=max(0, int(g('startup_truth_readers'))),
             wait_for_recorder=bool(g('wait_for_recorder')), recorder_records_tf=bool(g('recorder_records_tf')),
             seed=int(g('seed')),
             recorder_max_lag_steps=int(g('recorder_max_lag_steps')),

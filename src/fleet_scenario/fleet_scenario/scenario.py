@@ -817,6 +817,7 @@ def simulator_parameters(scenario: Scenario) -> Dict[str, Any]:
         # controller + supervisor read odometry; fleet_mission adds the recorder's handshake on its
         # command line, so this file starts a mission by hand as it is.
         'startup_state_readers': 2,
+        'startup_truth_readers': 1 if d['comms']['mode'] == 'acoustic' else 0,
         'seed': d['seed'],
         'expected_publishers.wrench_cmd': [src.CONTROLLER_NODE],
         'current_ned': list(d['environment']['current_ned']),
