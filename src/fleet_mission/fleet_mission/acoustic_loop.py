@@ -27,7 +27,7 @@ from nsb_controller.predictive import HandPlanner, HandReport, PlanSet
 
 from fleet_scenario import scenario as scn
 
-from .closed_loop import ClosedLoop, StepRecord
+from .closed_loop import ClosedLoop, Odometry, StepRecord
 
 
 def planner_for(scenario: scn.Scenario, nsb, step_ns: int) -> HandPlanner:
@@ -63,9 +63,10 @@ class AcousticClosedLoop(ClosedLoop):
 
     def step(self) -> StepRecord:
         t_ns = self.world.t_ns
-        eta, q, nu, omega = (a.copy() for a in self.world.odometry_arrays())
+        truth = Odometry(*(a.copy() for a in self.world.odometry_arrays()))
+        eta, q, nu, omega = self.navigation.step(t_ns, *truth)    # what the vehicles know: odom
         nu_r, _ = (a.copy() for a in self.world.water_velocity_arrays())
-        truth_ned = eta
+        truth_ned = truth[0]
         received, request = self.link.begin_step(t_ns, truth_ned, eta, q, nu, omega)
         for report in received:
             report_to_planner(self.planner, report, self.h)
@@ -83,7 +84,7 @@ class AcousticClosedLoop(ClosedLoop):
             self.world.set_command(i, tau[i])
         self.world.advance(self.period_ns)
         mu_record = np.where(fresh[:, None], self.mu_ned, 0.0)
-        return StepRecord(t_ns, eta, q, nu, omega, mu_record, tau, status, x1, saturated, failsafe, tracks)
+        return StepRecord(t_ns, eta, q, nu, omega, mu_record, tau, status, x1, saturated, failsafe, tracks, truth)
 
     def _control_fresh(self, t_ns, eta, q, nu, omega, nu_r, fresh):
         """The controllers' answers; one without fresh mu commands its failsafe output (the node's rule)."""
