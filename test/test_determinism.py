@@ -81,13 +81,16 @@ def test_metrics_are_identical_apart_from_wall_clock_fields(missions):
 def test_graph_states_equal_the_ros_free_closed_loop_bit_for_bit(missions):
     from fleet_scenario import scenario as scn
     from fleet_mission.closed_loop import ClosedLoop
-    from fleet_analysis.determinism import closed_loop_states, first_state_difference, odometry_states
+    from fleet_analysis.determinism import closed_loop_states, first_state_difference, odometry_states, recorded_streams
     scenario, outs = missions
     loop = ClosedLoop(scn.load(scenario))
     core = closed_loop_states(loop.run(DURATION_S, keep=True))
     graph = odometry_states(outs[0] / 'bag', loop.names)
     assert core.shape == (STEPS, 3, 13)
     assert first_state_difference(graph, core) is None
+    # ideal navigation: the vehicles' odom is the ground truth, message for message
+    streams = recorded_streams(outs[0] / 'bag')
+    assert all(streams[f'/{v}/odom'] == streams[f'/{v}/ground_truth/odom'] for v in loop.names)
 
 
 def test_a_barrier_timeout_makes_the_run_not_deterministic_and_says_who(tmp_path):

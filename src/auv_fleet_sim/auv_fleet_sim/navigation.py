@@ -145,15 +145,18 @@ class DeadReckoning:
         vehicle's navigation believes: (eta_est, q_est, nu_est, omega_est), the same shapes."""
         if self.ideal:
             return eta_ned, q_ned_body, nu_body, omega_body
-        eta_ned = np.asarray(eta_ned, dtype=float)
+        # Fresh C-ordered copies: the rounding of the matrix products may depend on the memory layout, and
+        # the simulator (views of its state) and the closed loop (copies) must get the same bits.
+        eta_ned, q_ned_body, nu_body, omega_body = (np.array(a, dtype=float, order='C')
+                                                    for a in (eta_ned, q_ned_body, nu_body, omega_body))
         dt_s = self._interval_s(t_ns)
         c = self.config
         z = self.rng.standard_normal((self.n, 10))
-        roll, pitch, yaw = euler_from_quat(np.asarray(q_ned_body, dtype=float))
+        roll, pitch, yaw = euler_from_quat(q_ned_body)
         q_est = quat_from_euler(roll + c.attitude_noise_rad * z[:, 4], pitch + c.attitude_noise_rad * z[:, 5],
                                 yaw + c.heading_bias_rad + c.heading_noise_rad * z[:, 3])
-        nu_est = (1.0 + c.velocity_scale_error) * np.asarray(nu_body, dtype=float) + c.velocity_noise_mps * z[:, 0:3]
-        omega_est = np.asarray(omega_body, dtype=float) + c.rate_noise_radps * z[:, 7:10]
+        nu_est = (1.0 + c.velocity_scale_error) * nu_body + c.velocity_noise_mps * z[:, 0:3]
+        omega_est = omega_body + c.rate_noise_radps * z[:, 7:10]
         velocity_ne = np.einsum('nij,nj->ni', rotation_matrices(q_est), nu_est)[:, :2]
         if dt_s is None:
             self.position_ne = eta_ned[:, :2].copy()          # the start: a known position

@@ -83,7 +83,7 @@ def recorded_streams(bag_dir) -> Dict[str, List[bytes]]:
     streams: Dict[str, List[bytes]] = {}
     with Reader(Path(bag_dir)) as reader:
         wanted = [c for c in reader.connections
-                  if c.topic == '/fleet/status' or c.topic.rsplit('/', 1)[-1] in STEPPED_SUFFIXES]
+                  if c.topic == '/fleet/status' or c.topic.strip('/').partition('/')[2] in STEPPED_SUFFIXES]
         for connection, _, raw in reader.messages(connections=wanted):
             message = store.deserialize_cdr(raw, connection.msgtype)
             streams.setdefault(connection.topic, []).append(bytes(store.serialize_cdr(message, connection.msgtype)))
