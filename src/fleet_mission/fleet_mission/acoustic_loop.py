@@ -92,3 +92,11 @@ class AcousticClosedLoop(ClosedLoop):
         saturated[~fresh] = False
         failsafe[~fresh] = True
         return tau, x1, saturated, failsafe
+
+
+def closed_loop_for(scenario: scn.Scenario) -> ClosedLoop:
+    """The scenario's ROS-free loop: over the acoustic link when ``comms.mode`` is acoustic, else the
+    centralized one."""
+    if scenario.data['comms']['mode'] == 'acoustic':
+        return AcousticClosedLoop(scenario)
+    return ClosedLoop(scenario)

@@ -46,6 +46,19 @@ def test_derived_current_from_speed_and_direction():
     assert c.runs[1].varied['environment.current_ned'] == [0.0, 0.5, 0.1]
 
 
+def test_derived_scalars_scale_a_variable():
+    c = build(set={'comms.mode': 'acoustic', 'comms.bit_rate_bps': 32000.0, 'comms.max_frame_bytes': 1024},
+              grid={'cycle_s': [0.1, 8.0]},
+              derive={'comms.tdma.vehicle_slot_s': {'scale': ['cycle_s', 0.125, 0.0]},
+                      'comms.tdma.topside_slot_s': {'scale': ['cycle_s', 0.625, 0]},
+                      'comms.plan_horizon_s': {'scale': ['cycle_s', 2, 0.1]}})
+    comms = [r.data['comms'] for r in c.runs]
+    assert [x['tdma']['vehicle_slot_s'] for x in comms] == [0.0125, 1.0]
+    assert [x['tdma']['topside_slot_s'] for x in comms] == [0.0625, 5.0]
+    assert [x['plan_horizon_s'] for x in comms] == [0.3, 16.1]     # rounded: not 0.30000000000000004
+    assert c.runs[1].varied['comms.plan_horizon_s'] == 16.1
+
+
 def test_the_same_scenario_twice_is_one_mission():
     c = build(grid={'speed': [0.0, 0.2], 'direction': [0, 180]},
               derive={'environment.current_ned': {'polar_ned': ['speed', 'direction', 0.0]}})
@@ -102,6 +115,9 @@ def test_every_invalid_generated_scenario_is_named_with_its_run_and_field():
     ({'set': {'mission.duraton_s': 5}}, 'set.mission.duraton_s: unknown scenario field'),
     ({'derive': {'environment.current_ned': {'polar_ned': ['v', 0, 0]}}}, "derive.environment.current_ned: 'v' is "
                                                                           'not a variable'),
+    ({'derive': {'comms.plan_horizon_s': {'scale': ['x', 2]}}}, 'derive.comms.plan_horizon_s.scale: expected 3 '
+                                                                  'arguments'),
+    ({'derive': {'comms.plan_horizon_s': {'offset': [1, 2, 3]}}}, 'or {scale: [x, factor, offset]}'),
     ({'random': {'runs': 2, 'fields': {'initial.heading_deg': {'uniform': [5, -5]}}}}, 'high must be >= low'),
     ({'random': {'runs': 2, 'fields': {'initial.heading_deg': {'poisson': 3}}}}, 'give exactly one of'),
     ({'success': {'min_inter_vehicle_distance_m': 'at least 9'}}, 'success.min_inter_vehicle_distance_m: expected'),

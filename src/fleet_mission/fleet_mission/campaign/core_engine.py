@@ -19,6 +19,7 @@ from typing import Dict, List, Optional, Tuple
 import numpy as np
 
 from fleet_scenario import scenario as scn
+from ..acoustic_loop import closed_loop_for
 from ..closed_loop import NS_PER_S, ClosedLoop, StepRecord
 from fleet_analysis.topics import STEPPED_SUFFIXES
 from fleet_analysis.report import MissionData, ObstacleData, StatusData, VehicleData, compute_metrics, json_safe
@@ -40,8 +41,9 @@ def stamp_s(t_ns: int) -> float:
 
 def run_loop(scenario: scn.Scenario) -> Tuple[ClosedLoop, List[StepRecord], str]:
     """Every step of the mission, ended as ``fleet_mission run`` ends it: at the state stamped
-    ``duration_s`` (rounded up to a whole period), or once /fleet/status shows xi >= end_xi."""
-    loop = ClosedLoop(scenario)
+    ``duration_s`` (rounded up to a whole period), or once /fleet/status shows xi >= end_xi. Over the
+    acoustic link (``comms.mode: acoustic``) the loop is the topside planner's (``AcousticClosedLoop``)."""
+    loop = closed_loop_for(scenario)
     mission = scenario.data['mission']
     end_ns = scn.last_step_ns(scenario)
     end_xi = mission['end_xi']

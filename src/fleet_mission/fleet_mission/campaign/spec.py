@@ -33,7 +33,8 @@ Dotted paths: ``section.field``, ``environment.obstacles[0].radius_m``, ``initia
 (the same draws at every grid point). A distribution's parameters may be lists (one draw per element);
 ``relative: true`` adds the draw to the base value. Derive functions: ``polar_ned: [speed, direction_deg,
 down]`` -> ``[speed cos(direction), speed sin(direction), down]`` (direction from north towards east),
-``vector: [x, y, z]``; their arguments are variable names or numbers.
+``vector: [x, y, z]``, ``scale: [x, factor, offset]`` -> ``x * factor + offset`` (a scalar: slot lengths
+from one TDMA cycle); their arguments are variable names or numbers.
 
 Each run is keyed by a hash of its resolved scenario (with the content of its vehicle files), the
 engine, whether its bag is kept, and the code version: the same run in a rerun has the same key,
@@ -291,18 +292,22 @@ class Distribution:
         return _as_value(np.asarray(x, dtype=float))
 
 
+#: The derive functions (each takes 3 arguments; the module docstring says what they give).
+DERIVE_FUNCTIONS = ('polar_ned', 'vector', 'scale')
+
+
 def _derive_function(where: str, spec: Any):
     """(function name, argument list) of a derive entry."""
-    if not isinstance(spec, Mapping) or len(spec) != 1 or next(iter(spec)) not in ('polar_ned', 'vector'):
-        raise CampaignError(f'{where}: expected {{polar_ned: [speed, direction_deg, down]}} or '
-                            f'{{vector: [x, y, z]}}, got {spec!r}')
+    if not isinstance(spec, Mapping) or len(spec) != 1 or next(iter(spec)) not in DERIVE_FUNCTIONS:
+        raise CampaignError(f'{where}: expected {{polar_ned: [speed, direction_deg, down]}}, '
+                            f'{{vector: [x, y, z]}} or {{scale: [x, factor, offset]}}, got {spec!r}')
     name, args = next(iter(spec.items()))
     if not isinstance(args, list) or len(args) != 3:
         raise CampaignError(f'{where}.{name}: expected 3 arguments (variable names or numbers), got {args!r}')
     return name, args
 
 
-def _derive(where: str, spec: Tuple[str, list], variables: Mapping[str, Any]) -> List[float]:
+def _derive(where: str, spec: Tuple[str, list], variables: Mapping[str, Any]):
     name, args = spec
     values = []
     for arg in args:
@@ -313,6 +318,9 @@ def _derive(where: str, spec: Tuple[str, list], variables: Mapping[str, Any]) ->
         # rounded to 1e-12 so that 90 deg gives an exact 0 north (not 6e-17); + 0.0 makes -0.0 a 0.0
         return [round(speed * math.cos(direction), 12) + 0.0, round(speed * math.sin(direction), 12) + 0.0,
                 values[2]]
+    if name == 'scale':
+        # rounded to 1e-12 so that 0.1 * 2 + 0.1 gives 0.3, not 0.30000000000000004
+        return round(values[0] * values[1] + values[2], 12) + 0.0
     return values
 
 
