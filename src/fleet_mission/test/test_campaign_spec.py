@@ -115,8 +115,8 @@ def test_every_invalid_generated_scenario_is_named_with_its_run_and_field():
     ({'set': {'mission.duraton_s': 5}}, 'set.mission.duraton_s: unknown scenario field'),
     ({'derive': {'environment.current_ned': {'polar_ned': ['v', 0, 0]}}}, "derive.environment.current_ned: 'v' is "
                                                                           'not a variable'),
-    ({'derive': {'comms.plan_horizon_s': {'scale': ['x', 2]}}}, 'derive.comms.plan_horizon_s.scale: expected 3 '
-                                                                  'arguments'),
+    ({'derive': {'comms.plan_horizon_s': {'scale': ['x', 2]}}},
+     'derive.comms.plan_horizon_s.scale: expected 3 arguments'),
     ({'derive': {'comms.plan_horizon_s': {'offset': [1, 2, 3]}}}, 'or {scale: [x, factor, offset]}'),
     ({'random': {'runs': 2, 'fields': {'initial.heading_deg': {'uniform': [5, -5]}}}}, 'high must be >= low'),
     ({'random': {'runs': 2, 'fields': {'initial.heading_deg': {'poisson': 3}}}}, 'give exactly one of'),

@@ -46,8 +46,9 @@ class Fleet:
     """Three exact double integrators (hand points over ground, the current in their velocity) that play
     the topside's plans with the vehicle's own rule (PlanPlayer); reports and plans delayed by fixed
     times, some plans lost; ``push``: (vehicle, from_ns, to_ns, accel) an acceleration the topside does not
-    know of (without one the plans agree, so a lost plan would change nothing). ``shadow``: a centralized supervisor stepped on the same states every step
-    from the first plan's start, the mu it would command quantized as a frame carries it."""
+    know of (without one the plans agree, so a lost plan would change nothing). ``shadow``: a centralized
+    supervisor stepped on the same states every step from the first plan's start, the mu it would command
+    quantized as a frame carries it."""
 
     def __init__(self, lost=(), push=None, naive=False, shadow=False):
         p0, v_rel0, current, self.obstacles = paper_scenario_initial_state()
