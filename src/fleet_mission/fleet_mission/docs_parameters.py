@@ -17,7 +17,8 @@ from typing import Dict, List
 from auv_fleet_sim.parameters import SIMULATOR_PARAMETERS
 from fleet_common.parameter_spec import ParameterSpec, markdown_table
 from hand_position_ctrl.parameters import CONTROLLER_PARAMETERS
-from nsb_controller.parameters import SUPERVISOR_PARAMETERS, path_parameter_specs
+from fleet_comms.parameters import LINK_PARAMETERS
+from nsb_controller.parameters import SUPERVISOR_PARAMETERS, TOPSIDE_PARAMETERS, path_parameter_specs
 
 REGENERATE = 'tools/run.sh python -m fleet_mission.docs_parameters'
 
@@ -30,6 +31,8 @@ def table_specs() -> Dict[str, List[ParameterSpec]]:
         'hand_position_controller': CONTROLLER_PARAMETERS,
         'nsb_supervisor': SUPERVISOR_PARAMETERS,
         'nsb_supervisor.path': [spec for path_type in path_types for spec in path_parameter_specs(path_type)],
+        'acoustic_link': LINK_PARAMETERS,
+        'nsb_topside_supervisor': TOPSIDE_PARAMETERS,
     }
 
 

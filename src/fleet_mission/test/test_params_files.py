@@ -13,7 +13,9 @@ PAPER = REPO / 'config' / 'scenarios' / 'paper_spiral.yaml'
 def test_the_command_writes_one_file_per_node_with_the_seed_it_is_given(tmp_path, capsys):
     assert params_files.main([str(PAPER), '--out', str(tmp_path / 'params'), '--seed', '7']) == 0
     written = sorted(Path(line) for line in capsys.readouterr().out.split())
-    assert written == sorted(tmp_path / 'params' / name for name in params_files.FILE_NAMES.values())
+    over_link = ('topside', 'link')      # comms.mode acoustic writes those instead of the supervisor's
+    assert written == sorted(tmp_path / 'params' / name for node, name in params_files.FILE_NAMES.items()
+                             if node not in over_link)
     sim = yaml.safe_load((tmp_path / 'params' / 'fleet_sim.yaml').read_text())['/**']['ros__parameters']
     assert sim['seed'] == 7 and sim['vehicles'] == ['auv0', 'auv1', 'auv2'] and sim['use_sim_time'] is False
     ctrl = yaml.safe_load((tmp_path / 'params' / 'hand_position_controller.yaml').read_text())

@@ -134,7 +134,8 @@ NOT_NODE_PARAMETERS = {
 # the suite's node names, as fleet_mission starts the nodes).
 FIXED = {SUP: {'xi0': math.nan, 'expected_publishers.state': ['/fleet_sim']},
          CTRL: {'expected_publishers.state': ['/fleet_sim'], 'expected_publishers.hand_accel_cmd': ['/nsb_supervisor']},
-         SIM: {'startup_state_readers': 2, 'expected_publishers.wrench_cmd': ['/{vehicle}/hand_position_controller']}}
+         SIM: {'startup_state_readers': 2, 'startup_truth_readers': 0,
+              'expected_publishers.wrench_cmd': ['/{vehicle}/hand_position_controller']}}
 
 
 @pytest.fixture(scope='module')
@@ -165,6 +166,7 @@ def same(value, expected) -> bool:
 
 def test_the_table_covers_every_scenario_field():
     fields = set(schema_fields())
+    fields = {f for f in fields if not f.startswith('comms.')}        # test_every_comms_field_lands_...
     assert set(MAPPING) | set(NOT_NODE_PARAMETERS) == fields, sorted(fields ^ (set(MAPPING) | set(NOT_NODE_PARAMETERS)))
     assert not set(MAPPING) & set(NOT_NODE_PARAMETERS)
 
@@ -294,3 +296,40 @@ def test_a_scenario_sets_every_node_parameter_but_those_fleet_mission_owns(param
     unset = names - written - ({'obstacles.ids', 'obstacles.position_ned', 'obstacles.velocity_ned',
                                 'obstacles.radius_m', 'obstacles.avoidance_radius_m'} if node == SIM else set())
     assert unset == set(NOT_FROM_SCENARIO[node]), unset ^ set(NOT_FROM_SCENARIO[node])
+
+
+# comms.*: the acoustic link's and the topside supervisor's parameters (comms.mode acoustic needs a
+# ground path velocity and the supervisor at the state rate, so they get their own scenario).
+ACOUSTIC = {'mode': 'acoustic', 'planner': 'naive', 'plan_horizon_s': 9.5, 'stale_after_s': 21.0,
+            'tdma': {'vehicle_slot_s': 0.55, 'topside_slot_s': 3.1}, 'bit_rate_bps': 5100.0,
+            'max_frame_bytes': 600, 'sound_speed_mps': 1490.0,
+            'loss': {'probability': 0.12, 'near_range_m': 900.0, 'max_range_m': 2900.0},
+            'topside_position_ned': [1.0, 2.0, 0.5], 'fallback_after_s': 11.0}
+LINK, TOP = 'link', 'topside'
+COMMS_MAPPING = {
+    'comms.mode': [(CTRL, 'expected_publishers.hand_accel_cmd', ['acoustic_link']), (SIM, 'startup_truth_readers', 1)],
+    'comms.planner': [(TOP, 'planner', 'naive')], 'comms.plan_horizon_s': [(TOP, 'plan_horizon_s', 9.5)],
+    'comms.stale_after_s': [(TOP, 'stale_after_s', 21.0)],
+    'comms.tdma.vehicle_slot_s': [(LINK, 'tdma.vehicle_slot_s', 0.55)],
+    'comms.tdma.topside_slot_s': [(LINK, 'tdma.topside_slot_s', 3.1)],
+    'comms.bit_rate_bps': [(LINK, 'bit_rate_bps', 5100.0)], 'comms.max_frame_bytes': [(LINK, 'max_frame_bytes', 600)],
+    'comms.sound_speed_mps': [(LINK, 'sound_speed_mps', 1490.0)],
+    'comms.loss.probability': [(LINK, 'loss.probability', 0.12)],
+    'comms.loss.near_range_m': [(LINK, 'loss.near_range_m', 900.0)],
+    'comms.loss.max_range_m': [(LINK, 'loss.max_range_m', 2900.0)],
+    'comms.topside_position_ned': [(LINK, 'topside_position_ned', [1.0, 2.0, 0.5])],
+    'comms.fallback_after_s': [(LINK, 'fallback_after_s', 11.0)],
+}
+
+
+def test_every_comms_field_lands_on_the_link_or_the_topside():
+    assert set(COMMS_MAPPING) == {f for f in schema_fields() if f.startswith('comms.')}
+    data = yaml.safe_load((REPO / 'config' / 'scenarios' / 'paper_spiral.yaml').read_text())
+    data['vehicles']['model'] = str(VEHICLES / 'lauv_nominal.yaml')
+    data['comms'] = ACOUSTIC
+    scenario = scn.validate(data)
+    parameters = {LINK: scn.link_parameters(scenario), TOP: scn.topside_parameters(scenario),
+                  CTRL: scn.controller_parameters(scenario), SIM: scn.simulator_parameters(scenario)}
+    for field, targets in COMMS_MAPPING.items():
+        for node, name, expected in targets:
+            assert same(parameters[node][name], expected), (field, node, name, parameters[node][name])
