@@ -30,6 +30,5 @@ success:
   min_obstacle_clearance_m: '>= 10'        # from the obstacle's surface
   formation_error_final_m: '<= 0.1'
   path_error_final_m: '<= 0.1'
-metrics: [min_inter_vehicle_distance_m, min_obstacle_clearance_m, formation_error_final_m, path_error_final_m,
-          formation_error_max_m, max_pitch_deg]
+metrics: [min_inter_vehicle_distance_m, min_obstacle_clearance_m, formation_error_final_m, path_error_final_m]
 run_figures: false
