@@ -19,6 +19,7 @@ from typing import Any, Dict, List, Mapping, Optional, Tuple
 import numpy as np
 import yaml
 
+from auv_fleet_sim.navigation import NAVIGATION_FIELDS
 from auv_fleet_sim.parameters import SIMULATOR_PARAMETERS
 from fleet_common import sources as src
 from fleet_common.parameter_spec import ParameterSpec, type_of
@@ -88,6 +89,8 @@ PROCESS_LAYOUTS = ('per_node', 'grouped', 'single')
 RECORD_PROFILES = ('all', 'states', 'minimal')
 #: comms.mode: 'ideal' (every node sees the states and commands at once) or over the acoustic link.
 COMMS_MODES = ('ideal', 'acoustic')
+#: The node that sends the vehicles their mu over the acoustic link.
+LINK_NODE = 'acoustic_link'
 
 
 def F(low, high, default, meaning, nullable=False):
@@ -211,6 +214,7 @@ SCHEMA: Dict[str, Any] = {
         'topside_position_ned': Field('vec3', [0.0, 0.0, 0.0], "the topside modem's position [m], world_ned"),
         'fallback_after_s': P('link', 'fallback_after_s'),
     },
+    'navigation': {name: P('simulator', f'navigation.{name}') for name in ('mode', *NAVIGATION_FIELDS)},
     'mission': {
         'duration_s': F(0.1, 1e6, REQUIRED, 'sim time limit [s]'),
         'end_xi': F(-1e9, 1e9, None, 'stop when the path parameter reaches this (null = time limit only)',
@@ -813,12 +817,14 @@ def simulator_parameters(scenario: Scenario) -> Dict[str, Any]:
         # controller + supervisor read odometry; fleet_mission adds the recorder's handshake on its
         # command line, so this file starts a mission by hand as it is.
         'startup_state_readers': 2,
+        'startup_truth_readers': 1 if d['comms']['mode'] == 'acoustic' else 0,
         'seed': d['seed'],
         'expected_publishers.wrench_cmd': [src.CONTROLLER_NODE],
         'current_ned': list(d['environment']['current_ned']),
         'initial.position_ned': [float(c) for row in scenario.initial_body_positions() for c in row],
         'initial.euler_rad': [c for _ in range(n) for c in (0.0, 0.0, yaw)],
         'initial.surge_mps': [d['initial']['surge_mps']] * n,
+        **{f'navigation.{name}': value for name, value in d['navigation'].items()},
     }
     if obstacles:  # ROS parameter files cannot type an empty list: leave them out when empty
         params.update({
@@ -848,7 +854,7 @@ def controller_parameters(scenario: Scenario) -> Dict[str, Any]:
         'observer.max_accel_mps2': ctrl['observer']['max_accel_mps2'],
         'end_time_s': last_step_ns(scenario) / 1e9,
         'expected_publishers.state': [src.SIMULATOR_NODE],
-        'expected_publishers.hand_accel_cmd': [src.SUPERVISOR_NODE],
+        'expected_publishers.hand_accel_cmd': [LINK_NODE if d['comms']['mode'] == 'acoustic' else src.SUPERVISOR_NODE],
         'strict_sources': ctrl['strict_sources'],
     }
 
