@@ -135,7 +135,7 @@ NOT_NODE_PARAMETERS = {
 FIXED = {SUP: {'xi0': math.nan, 'expected_publishers.state': ['/fleet_sim']},
          CTRL: {'expected_publishers.state': ['/fleet_sim'], 'expected_publishers.hand_accel_cmd': ['/nsb_supervisor']},
          SIM: {'startup_state_readers': 2, 'startup_truth_readers': 0,
-              'expected_publishers.wrench_cmd': ['/{vehicle}/hand_position_controller']}}
+               'expected_publishers.wrench_cmd': ['/{vehicle}/hand_position_controller']}}
 
 
 @pytest.fixture(scope='module')
