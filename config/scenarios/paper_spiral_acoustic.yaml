@@ -1,12 +1,14 @@
 # The paper's mission (paper_spiral.yaml) at sea: each vehicle knows its state only from DVL-aided dead
 # reckoning with occasional acoustic position fixes, and the supervisor is topside, talking to the
 # vehicles over an acoustic modem link (nsb_topside_supervisor, acoustic_link). Figures and sources:
-# - DVL: 0.3 % scale error; 2 mm/s noise on the INS-filtered velocity (Doppler velocity logs of this class are
-#   specified at +-0.3 % +-0.2 cm/s long-term); heading from a low-cost AHRS: 0.5 deg bias,
-#   0.1 deg noise; depth from a pressure sensor: 5 cm noise (0.05 % of a 100 m range).
-# - Absolute position fixes every 30 s, 0.1 m (1 sigma), used 1 s after they are measured: what a
-#   long-baseline (LBL) network gives at these ranges; a USBL at 300 m (0.2-1 % of slant range) is
-#   0.6-3 m, and with 0.5 m fixes the final errors in the vehicles' own estimates grow to ~1 m.
+# - Navigation, as the vehicle's filtered INS solution gives it: a DVL scale error of 0.3 % (Doppler
+#   velocity logs of this class are specified at +-0.3 % +-0.2 cm/s), 1 mm/s of white noise on the
+#   filtered velocity, a heading from a low-cost AHRS with 0.5 deg bias and 0.1 deg noise, depth from a
+#   pressure sensor with 1 cm noise (0.01 % of a 100 m range).
+# - Absolute position fixes every 10 s, 0.1 m (1 sigma), used 1 s after they are measured and blended
+#   in over 20 s (the navigation filter's smoothing): what a long-baseline (LBL) network gives at these
+#   ranges. A USBL at 300 m (0.2-1 % of slant range) is 0.6-3 m; with 0.5 m fixes the final formation
+#   error in the vehicles' own estimates is 0.12 m instead of 0.06 m (README, "At sea").
 # - Modem: PSK at 5 kbit/s, frames up to 512 bytes (WHOI Micromodem-2 PSK rates run up to ~5 kbit/s
 #   with packets of up to 2 kB; its 80 bit/s FSK frames hold 32 bytes: too small for a state report).
 # - TDMA cycle 4 s: one 0.5 s slot per vehicle (a 37-byte report takes 0.06 s, plus up to 0.3 s of
@@ -56,16 +58,17 @@ mission:
   duration_s: 400.0
 navigation:
   mode: dead_reckoning
-  velocity_noise_mps: 0.002         # the INS-filtered velocity (a raw DVL sample: ~1 cm/s)
+  velocity_noise_mps: 0.001         # the INS-filtered velocity (a raw DVL sample: ~1 cm/s)
   velocity_scale_error: 0.003
   heading_bias_rad: 0.0087          # 0.5 deg
   heading_noise_rad: 0.0017         # 0.1 deg
-  depth_noise_m: 0.05
+  depth_noise_m: 0.01
   attitude_noise_rad: 0.0017
   rate_noise_radps: 0.0005
-  fix_period_s: 30.0
+  fix_period_s: 10.0
   fix_accuracy_m: 0.1
   fix_delay_s: 1.0
+  fix_blend_s: 20.0
 comms:
   mode: acoustic
   planner: predictive

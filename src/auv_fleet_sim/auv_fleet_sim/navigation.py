@@ -29,6 +29,11 @@ Two modes (``NavigationConfig.mode``):
   t_f and the application only adds dead-reckoned increments, so storing the innovation z_f - p(t_f)
   at t_f is the same as looking p(t_f) up in a history of estimates when the fix arrives. No filter
   weighs the fix against the estimate (a fix replaces the error), and the fix has no vertical part.
+  With ``fix_blend_s`` = tau > 0 the correction is not applied at once but blended in, a first-order
+  lag as a navigation filter's smoothing gives it: each state step moves the estimate by the fraction
+  1 - exp(-T / tau) of the correction still outstanding (c), and a new fix's innovation is taken
+  against the estimate as it will be once c is in: z_f - (p(t_f) + c). So the estimate never jumps,
+  and what the vehicle's own controllers see of a fix is a drift of about |z_f - p(t_f)| / tau.
 
 Assumptions: the errors of a vehicle are independent of the other vehicles'; attitude, rate and depth
 errors are white (no gyro drift: the heading error is the constant bias plus white noise); the
@@ -69,6 +74,8 @@ NAVIGATION_FIELDS: Dict[str, Tuple[float, float, float, str, str]] = {
     'fix_period_s': (0.0, 0.0, 1e6, 's', 'period of the absolute horizontal position fixes; 0 = no fixes'),
     'fix_accuracy_m': (0.0, 0.0, 1e3, 'm', 'std of a fix on each horizontal axis'),
     'fix_delay_s': (0.0, 0.0, 1e6, 's', 'time from the measurement of a fix to its use'),
+    'fix_blend_s': (0.0, 0.0, 1e4, 's', 'time constant over which a fix is blended into the estimate '
+                    '(as a navigation filter does); 0 = the fix replaces the error at once'),
 }
 
 
@@ -91,6 +98,7 @@ class NavigationConfig:
     fix_period_s: float = 0.0
     fix_accuracy_m: float = 0.0
     fix_delay_s: float = 0.0
+    fix_blend_s: float = 0.0
 
     def __post_init__(self):
         if self.mode not in NAVIGATION_MODES:
@@ -135,6 +143,8 @@ class DeadReckoning:
         self.next_fix_ns = self.fix_period_ns
         self.pending_fixes: Deque[Tuple[int, np.ndarray]] = collections.deque()  # (apply at, innovation)
         self.fixes_applied = 0
+        self.outstanding_ne = np.zeros((self.n, 2))    # fix_blend_s: the correction not yet blended in
+        self.blend_fraction = 1.0 - math.exp(-period_s / config.fix_blend_s) if config.fix_blend_s > 0 else 1.0
 
     @property
     def ideal(self) -> bool:
@@ -180,12 +190,19 @@ class DeadReckoning:
 
     def _fixes(self, t_ns: int, eta_ned: np.ndarray) -> None:
         """Measure a fix when one is due (its innovation waits fix_delay_s), apply those whose time came."""
+        if self.config.fix_blend_s > 0:
+            moved_ne = self.blend_fraction * self.outstanding_ne
+            self.position_ne = self.position_ne + moved_ne
+            self.outstanding_ne = self.outstanding_ne - moved_ne
         if self.fix_period_ns and t_ns >= self.next_fix_ns:
             measured_ne = eta_ned[:, :2] + self.config.fix_accuracy_m * self.rng.standard_normal((self.n, 2))
-            self.pending_fixes.append((t_ns + self.fix_delay_ns, measured_ne - self.position_ne))
+            self.pending_fixes.append((t_ns + self.fix_delay_ns, measured_ne - self.position_ne - self.outstanding_ne))
             while self.next_fix_ns <= t_ns:
                 self.next_fix_ns += self.fix_period_ns
         while self.pending_fixes and self.pending_fixes[0][0] <= t_ns:
             _, innovation_ne = self.pending_fixes.popleft()
-            self.position_ne = self.position_ne + innovation_ne
+            if self.config.fix_blend_s > 0:
+                self.outstanding_ne = self.outstanding_ne + innovation_ne
+            else:
+                self.position_ne = self.position_ne + innovation_ne
             self.fixes_applied += 1

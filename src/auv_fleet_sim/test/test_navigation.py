@@ -128,6 +128,24 @@ def test_a_delayed_fix_removes_the_error_it_measured_when_it_arrives():
     np.testing.assert_allclose(err_fixed[200], err_free[200] - err_free[100], atol=1e-12)
 
 
+def test_a_blended_fix_moves_the_estimate_smoothly_to_where_the_jump_would_put_it():
+    bias, tau = 0.02, 1.5                           # deterministic drift; exact fixes at 10 s, used at once
+    jump = NavigationConfig(mode='dead_reckoning', heading_bias_rad=bias, fix_period_s=10.0)
+    blend = NavigationConfig(mode='dead_reckoning', heading_bias_rad=bias, fix_period_s=10.0, fix_blend_s=tau)
+    truth, jumped = fly(jump, 1, 181)
+    _, blended = fly(blend, 1, 181)
+    err_jump = np.array([horizontal_errors(truth, jumped, k)[0] for k in range(181)])
+    err_blend = np.array([horizontal_errors(truth, blended, k)[0] for k in range(181)])
+    np.testing.assert_allclose(err_blend[:100], err_jump[:100], atol=1e-12)      # the same before the fix
+    correction = err_blend[100] - err_jump[100]                                   # still outstanding at 10 s
+    for k in range(101, 181):                       # the outstanding part decays by exp(-T / tau) per step
+        np.testing.assert_allclose(err_blend[k] - err_jump[k], correction * math.exp(-(k - 100) * T_S / tau),
+                                   rtol=1e-9, atol=1e-12)
+    def largest_step(err):
+        return np.linalg.norm(np.diff(err[95:110], axis=0), axis=1).max()
+    assert largest_step(err_blend) < 0.1 * largest_step(err_jump)                 # no jump
+
+
 def test_a_seed_gives_one_mission():
     config = NavigationConfig(mode='dead_reckoning', velocity_noise_mps=0.1, heading_noise_rad=0.01,
                               fix_period_s=1.0, fix_accuracy_m=1.0)

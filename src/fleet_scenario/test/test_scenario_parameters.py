@@ -48,7 +48,7 @@ SCENARIO = {
     'navigation': {'mode': 'dead_reckoning', 'velocity_noise_mps': 0.011, 'velocity_scale_error': 0.0021,
                    'heading_bias_rad': -0.0031, 'heading_noise_rad': 0.0041, 'depth_noise_m': 0.051,
                    'attitude_noise_rad': 0.0061, 'rate_noise_radps': 0.0071, 'fix_period_s': 61.0,
-                   'fix_accuracy_m': 2.1, 'fix_delay_s': 1.1},
+                   'fix_accuracy_m': 2.1, 'fix_delay_s': 1.1, 'fix_blend_s': 3.1},
     'mission': {'duration_s': 123.05, 'end_xi': 250.0, 'record': False, 'wall_timeout_s': 900.0,
                 'process_layout': 'grouped', 'record_profile': 'states'},
 }
