@@ -1,4 +1,4 @@
-"""/fleet/status: what a supervisor update says (one function for the central and the topside supervisor)."""
+"""/fleet/status and /fleet/path as both supervisors (central and topside) publish them."""
 from __future__ import annotations
 
 import math
@@ -8,6 +8,8 @@ import numpy as np
 
 from fleet_common import conversions as cv
 from fleet_msgs.msg import FleetStatus
+from geometry_msgs.msg import PoseStamped
+from nav_msgs.msg import Path
 
 from . import tasks
 
@@ -43,4 +45,18 @@ def fleet_status(t_ns: int, names: Sequence[str], config, out, p_ned: np.ndarray
     msg.avoidance_side = int(out.oa_side)
     msg.stale_vehicles = [name for name, s in zip(names, stale) if s]
     msg.rejected_messages = int(rejected)
+    return msg
+
+
+def path_message(path, points: int = 400) -> Path:
+    """/fleet/path: the desired path sampled over its parameter range, world_ned."""
+    lo, hi = path.xi_search_interval
+    msg = Path()
+    msg.header.frame_id = cv.WORLD_FRAME
+    for point in path.position(np.linspace(lo, hi, points)):
+        pose = PoseStamped()
+        pose.header.frame_id = cv.WORLD_FRAME
+        cv.set_point(pose.pose.position, point)
+        pose.pose.orientation.w = 1.0
+        msg.poses.append(pose)
     return msg

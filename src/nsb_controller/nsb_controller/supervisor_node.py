@@ -32,7 +32,7 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 
 from diagnostic_msgs.msg import DiagnosticArray
-from geometry_msgs.msg import AccelStamped, Point, PoseStamped, TwistStamped
+from geometry_msgs.msg import AccelStamped, Point, TwistStamped
 from nav_msgs.msg import Odometry, Path
 from visualization_msgs.msg import Marker, MarkerArray
 
@@ -49,7 +49,7 @@ from fleet_common.qos import COMMAND_PUB_QOS, LATCHED_QOS, PUBLISHER_DEPTH, STAT
 from fleet_common.units import NS_PER_S
 from fleet_msgs.msg import FleetStatus, ObstacleTrackArray
 
-from .status import fleet_status
+from .status import fleet_status, path_message
 from .tracks import TrackHistory
 from .nsb import NsbSupervisor, supervisor_update_due, supervisor_update_intervals
 from .parameters import SUPERVISOR_PARAMETERS, mission_config_from_parameters, path_parameter_specs, validate_parameter
@@ -367,17 +367,7 @@ class NsbSupervisorNode(Node):
                                              self.obstacle_ids, self.rejections.total))
 
     def _publish_path(self):
-        path = self.core.config.path
-        lo, hi = path.xi_search_interval
-        msg = Path()
-        msg.header.frame_id = cv.WORLD_FRAME
-        for point in path.position(np.linspace(lo, hi, 400)):
-            pose = PoseStamped()
-            pose.header.frame_id = cv.WORLD_FRAME
-            cv.set_point(pose.pose.position, point)
-            pose.pose.orientation.w = 1.0
-            msg.poses.append(pose)
-        self.path_pub.publish(msg)
+        self.path_pub.publish(path_message(self.core.config.path))
 
     def _marker(self, ns: str, ident: int, kind: int, rgba, scale=(1.0, 1.0, 1.0)) -> Marker:
         m = Marker()

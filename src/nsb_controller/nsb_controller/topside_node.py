@@ -21,7 +21,7 @@ from rclpy.node import Node
 
 from builtin_interfaces.msg import Duration
 from diagnostic_msgs.msg import DiagnosticArray
-from geometry_msgs.msg import PoseStamped, Vector3
+from geometry_msgs.msg import Vector3
 from nav_msgs.msg import Path
 
 from auv_model.kinematics import hand_points_from_odometry
@@ -38,7 +38,7 @@ from .nsb import NsbSupervisor
 from .parameters import SUPERVISOR_PARAMETERS, TOPSIDE_PARAMETERS, mission_config_from_parameters, \
     path_parameter_specs
 from .predictive import HandPlanner, HandReport, PlanSet
-from .status import fleet_status
+from .status import fleet_status, path_message
 from .tracks import TrackHistory
 
 
@@ -146,17 +146,7 @@ class NsbTopsideSupervisorNode(Node):
         return msg
 
     def _publish_path(self):
-        path = self.planner.nsb.config.path
-        lo, hi = path.xi_search_interval
-        msg = Path()
-        msg.header.frame_id = cv.WORLD_FRAME
-        for point in path.position(np.linspace(lo, hi, 400)):
-            pose = PoseStamped()
-            pose.header.frame_id = cv.WORLD_FRAME
-            cv.set_point(pose.pose.position, point)
-            pose.pose.orientation.w = 1.0
-            msg.poses.append(pose)
-        self.path_pub.publish(msg)
+        self.path_pub.publish(path_message(self.planner.nsb.config.path))
 
     def _publish_diagnostics(self, t_ns: int):
         ages: List[str] = []
