@@ -12,6 +12,7 @@
   <exec_depend>fleet_msgs</exec_depend>
   <exec_depend>fleet_common</exec_depend>
   <exec_depend>fleet_comms</exec_depend>
+  <exec_depend>builtin_interfaces</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>nav_msgs</exec_depend>
   <exec_depend>visualization_msgs</exec_depend>

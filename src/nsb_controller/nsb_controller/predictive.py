@@ -3,7 +3,7 @@
 Over an acoustic link the supervisor hears each vehicle once per TDMA cycle, seconds late, and its
 commands reach the vehicles once per cycle, late or not at all. The hand-position controller makes
 this tractable: its exact linearization turns every hand point into a double integrator driven by
-the mu it plays (x1_ddot = mu, (17)-(19)); a constant current is already in the ground velocity a
+the mu it plays (x1_ddot = mu: the linearized vehicle (17)); a constant current is already in the ground velocity a
 vehicle reports. So the topside
 
 - rolls each report (hand position and ground velocity when the vehicle measured them, and the plan
