@@ -128,6 +128,10 @@ def test_a_delayed_fix_removes_the_error_it_measured_when_it_arrives():
     np.testing.assert_allclose(err_fixed[200], err_free[200] - err_free[100], atol=1e-12)
 
 
+def largest_step(err):
+    return np.linalg.norm(np.diff(err, axis=0), axis=1).max()
+
+
 def test_a_blended_fix_moves_the_estimate_smoothly_to_where_the_jump_would_put_it():
     bias, tau = 0.02, 1.5                           # deterministic drift; exact fixes at 10 s, used at once
     jump = NavigationConfig(mode='dead_reckoning', heading_bias_rad=bias, fix_period_s=10.0)
@@ -141,9 +145,7 @@ def test_a_blended_fix_moves_the_estimate_smoothly_to_where_the_jump_would_put_i
     for k in range(101, 181):                       # the outstanding part decays by exp(-T / tau) per step
         np.testing.assert_allclose(err_blend[k] - err_jump[k], correction * math.exp(-(k - 100) * T_S / tau),
                                    rtol=1e-9, atol=1e-12)
-    def largest_step(err):
-        return np.linalg.norm(np.diff(err[95:110], axis=0), axis=1).max()
-    assert largest_step(err_blend) < 0.1 * largest_step(err_jump)                 # no jump
+    assert largest_step(err_blend[95:110]) < 0.1 * largest_step(err_jump[95:110])   # no jump
 
 
 def test_a_seed_gives_one_mission():
