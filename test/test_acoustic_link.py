@@ -1,14 +1,19 @@
-"""The mission over the acoustic link through the full graph (fleet_sim, acoustic_link,
-nsb_topside_supervisor, three controllers, the recorder): it ends, the bag holds what crossed the
-link, and every state equals the ROS-free loop over the same link (fleet_mission.acoustic_loop) bit
-for bit, so a lockstep mission over the link repeats."""
+"""paper_spiral_acoustic.yaml (DVL/INS navigation, the acoustic link) through the full graph
+(fleet_sim, acoustic_link, nsb_topside_supervisor, three controllers, the recorder), cut to 40 s: it
+ends, the bag holds what crossed the link, and every true state and every navigation estimate equals
+the ROS-free loop over the same link (fleet_mission.acoustic_loop) bit for bit, so a lockstep mission
+over the link repeats and the 400 s figures of the loop (src/fleet_mission/test/test_acoustic_mission.py)
+are the graph's."""
 import json
 import subprocess
+from pathlib import Path
 
 import numpy as np
 import pytest
+import yaml
 
-from faults_helpers import scenario_file
+REPO = Path(__file__).resolve().parents[1]
+ACOUSTIC = REPO / 'config' / 'scenarios' / 'paper_spiral_acoustic.yaml'
 
 pytestmark = pytest.mark.ros
 
@@ -19,7 +24,11 @@ DURATION_S = 40.0
 def acoustic_run(tmp_path_factory):
     from fleet_mission.processes import find_executable
     base = tmp_path_factory.mktemp('acoustic')
-    scenario = scenario_file(base, 'acoustic.yaml', **{'mission.duration_s': DURATION_S, 'comms.mode': 'acoustic'})
+    data = yaml.safe_load(ACOUSTIC.read_text())
+    data['mission']['duration_s'] = DURATION_S
+    data['vehicles']['model'] = str(ACOUSTIC.parent / data['vehicles']['model'])
+    scenario = base / 'acoustic.yaml'
+    scenario.write_text(yaml.safe_dump(data))
     done = subprocess.run([find_executable('fleet_mission', 'fleet_mission'), 'run', str(scenario),
                            '--out', str(base / 'run'), '--quiet'], capture_output=True, text=True, timeout=600)
     assert done.returncode == 0, done.stdout + done.stderr
@@ -35,9 +44,11 @@ def test_the_graph_over_the_link_is_the_ros_free_loop_bit_for_bit(acoustic_run):
     records = AcousticClosedLoop(scenario).run(DURATION_S, keep=True)
     data = load_mission(out / 'bag')
     for i, name in enumerate(scenario.vehicle_names):
-        recorded = np.asarray(data.vehicle[name].position)
-        assert len(recorded) == len(records), name
-        assert np.array_equal(recorded, np.array([r.truth[0][i] for r in records])), name
+        truth, estimate = np.asarray(data.vehicle[name].position), np.asarray(data.estimate[name].position)
+        assert len(truth) == len(records), name
+        assert np.array_equal(truth, np.array([r.truth[0][i] for r in records])), name
+        assert np.array_equal(estimate, np.array([r.eta_ned[i] for r in records])), name
+        assert not np.array_equal(truth, estimate), name          # the navigation does err
 
 
 def test_the_bag_holds_what_crossed_the_link(acoustic_run):

@@ -107,7 +107,9 @@ def test_a_foxglove_client_decodes_status_and_tf_while_a_stalled_one_costs_nothi
     assert static[0]['header']['frame_id'] == 'map' and static[0]['child_frame_id'] == 'world_ned'
     # The stalled client neither stopped nor failed the mission, which ended at its time limit.
     assert mission.returncode == 0, log
-    assert json.loads((out / 'mission.json').read_text())['exit_reason'] == 'time limit'
+    outcome = json.loads((out / 'mission.json').read_text())
+    assert outcome['exit_reason'] == 'time limit'
+    assert outcome['node_exit_codes']['recorder'] == 0, log     # nor held the recorder at its end
     assert stalled_through, stalled.stdout.read()
 
 

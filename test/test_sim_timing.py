@@ -67,8 +67,9 @@ def test_realtime_stamps_keep_pace_with_the_wall_clock(procs, ros_in_test, tmp_p
     seen = []               # (monotonic receipt time [s], stamp [s])
     node.create_subscription(Odometry, '/auv0/odom', lambda m: seen.append(
         (time.monotonic(), cv.stamp_to_ns(m.header.stamp) * 1e-9)), STATE_QOS)
-    sim = procs.start_node('sim', 'auv_fleet_sim', 'fleet_sim',
-                           ['--params-file', str(sim_params(tmp_path, time_mode='realtime'))])
+    # No controller answers here: start the clock at once instead of after the 30 s start-up timeout.
+    params = sim_params(tmp_path, time_mode='realtime', startup_timeout_s=1.0)
+    sim = procs.start_node('sim', 'auv_fleet_sim', 'fleet_sim', ['--params-file', str(params)])
     assert spin_until(executor, lambda: seen, 60, watch=[sim]), sim.log_tail()
     assert spin_until(executor, lambda: seen[-1][0] - seen[0][0] >= 5.0, 60, watch=[sim]), sim.log_tail()
     wall, stamp = np.array(seen).T

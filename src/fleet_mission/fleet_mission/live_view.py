@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import errno
 import socket
+import threading
 from typing import Dict, Iterable, Mapping, Optional, Tuple
 
 from .timeline import CLOCK_TYPE
@@ -28,6 +29,8 @@ from .timeline import CLOCK_TYPE
 #: Messages queued per client before the oldest is dropped (foxglove-sdk's default is 1024; a
 #: lockstep step of a 5-vehicle mission is about 40 messages, so this is ~100 steps).
 BACKLOG = 4096
+#: Wall time the server may take to stop at the end of a mission.
+CLOSE_TIMEOUT_S = 2.0
 DEFAULT_PORT = 8765
 DEFAULT_HOST = '127.0.0.1'
 REQUIREMENTS = 'tools/requirements-viz.txt'
@@ -123,5 +126,11 @@ class LiveView:
         if last is not None:
             self._channels[topic].log(last[0], log_time=last[1], sink_id=client_id)
 
-    def close(self) -> None:
-        self._server.stop()
+    def close(self) -> bool:
+        """Stop the server; False if it did not stop within CLOSE_TIMEOUT_S (a client that stopped
+        reading can hold its send thread): it is then left to end with the process, which must not
+        wait for a client at the end of a mission any more than during it."""
+        stopping = threading.Thread(target=self._server.stop, name='live-view-stop', daemon=True)
+        stopping.start()
+        stopping.join(CLOSE_TIMEOUT_S)
+        return not stopping.is_alive()

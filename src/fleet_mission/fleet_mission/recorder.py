@@ -1042,8 +1042,9 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
             except Exception as err:
                 print(f'recorder: could not close the bag cleanly: {err}', file=sys.stderr)
                 code = 1
-        if live is not None:
-            live.close()
+        if live is not None and not live.close():
+            print('recorder: the live view did not stop (a client stopped reading); the bag is complete',
+                  file=sys.stderr)
         rclpy.try_shutdown()
         for sig, handler in previous.items():
             signal.signal(sig, handler)
