@@ -7,6 +7,10 @@
   for data between processes of this host. Discovery is unicast only: no multicast locator, and
   the initial peers are the discovery ports of participants 0..119 on 127.0.0.1 (120 is the most
   participants a domain can have on one host; a scenario may start up to 100 controller processes).
+  Twenty initial announcements 100 ms apart (Fast DDS's default is five): a mission's processes
+  start within about two seconds of each other, and a participant that came up after the others'
+  first burst otherwise learned of them only at their next periodic announcement, 3 s later
+  (a 5 s mission took 9.6-12.0 s of wall time with five, 6.7-7.0 s with twenty).
   Interoperates with nodes started with ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST (ros2 CLI, tools/env.sh).
   Needs Fast DDS >= 2.0 (interfaceWhiteList, SHM descriptor); the Jazzy wheels have 2.14.
 -->
@@ -34,6 +38,12 @@
         </userTransports>
         <useBuiltinTransports>false</useBuiltinTransports>
         <builtin>
+          <discovery_config>
+            <initialAnnouncements>
+              <count>20</count>
+              <period><nanosec>100000000</nanosec></period>
+            </initialAnnouncements>
+          </discovery_config>
           <!-- A unicast discovery locator of our own: Fast DDS then adds no default multicast one. -->
           <metatrafficUnicastLocatorList>
             <locator><udpv4><address>127.0.0.1</address></udpv4></locator>
