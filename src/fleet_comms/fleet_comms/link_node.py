@@ -60,6 +60,7 @@ class AcousticLinkNode(Node):
         self.nav: Dict[int, tuple] = {}      # vehicle -> (t_ns, eta, q, nu, omega) of its latest odom
         self.truth: Dict[int, tuple] = {}    # vehicle -> (t_ns, eta) of its latest ground truth
         self.answered_ns: Optional[int] = None
+        self._truth_ned = np.zeros((self.n, 3))   # the true positions of the step being answered
         self.pending: Optional[tuple] = None  # (t_ns, CorePlanRequest, wall time asked): plans awaited
         self.plans: Dict[int, frames.PlanFrame] = {}
         self.plan_waits_expired = 0
