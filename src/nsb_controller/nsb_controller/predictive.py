@@ -163,7 +163,7 @@ class HandPlanner:
                 saved = (t_ns, self.nsb.save_state())
             _, obstacles = tracks.at(t_ns)
             out = self.nsb.step(p, v, obstacles, dt=dt_s, active_mask=active)
-            first = first or out
+            first = out if k == 0 else first
             mu = self.quantize(np.where(active[:, None], out.mu_ned, 0.0))
             mu_plan[:, k] = mu
             p, v = double_integrator_step(p, v, mu, dt_s)
