@@ -3,8 +3,9 @@
 Without SROS2 nothing authenticates a publisher, but a node can see who publishes on its inputs:
 the ROS graph names the node of every publisher (``get_publishers_info_by_topic``). Each node is
 told which nodes may publish on each of its inputs (``expected_publishers.*`` parameters, written
-by ``fleet_mission`` from the mission's configuration) and looks at start and then every
-``source_check_period_s`` of wall time (steady clock). A publisher from any other node is reported:
+by ``fleet_mission`` from the mission's configuration) and looks at start, then at the first check
+(every ``source_check_period_s`` of wall time, steady clock) after the publishers matched to its
+subscription on that input changed. A publisher from any other node is reported:
 one ERROR line in the node's log per new publisher, an ERROR status ``<node>: sources`` in
 /diagnostics while it is there, and its name under ``unexpected publishers <topic>`` in that
 status for the rest of the run (so the recording tells even after it left; ``fleet_mission``
@@ -14,13 +15,14 @@ What this does not do: a node name is not an identity. A foreign node that takes
 expected one is not told apart (SROS2 is the answer to that), and a foreign publisher's messages
 are taken until the next check sees it (rclpy does not say which publisher sent a message).
 Subscribers are never reported: the orchestrator's monitor, the recorder and ``ros2 topic echo``
-only read.
+only read. Nor is a publisher whose QoS the subscription cannot match: it delivers nothing (rclpy
+logs it as an incompatible QoS offer).
 
 The watch itself (``SourceWatch``) is ROS-free; ``watch_publishers`` runs it on a node.
 """
 from __future__ import annotations
 
-from typing import Callable, Dict, Iterable, List, Mapping, Sequence, Set, Tuple
+from typing import Callable, Dict, Iterable, List, Mapping, Optional, Sequence, Set, Tuple
 
 #: The suite's node names (fully qualified), as the orchestrator starts them; ``{vehicle}`` stands
 #: for the vehicle's name (its namespace).
@@ -40,12 +42,6 @@ UNNAMED = '(no ROS node name)'
 #: usually arrives within milliseconds, but on a fresh, busy start it was still unknown two checks
 #: later and tripped strict_sources on the simulator itself).
 UNNAMED_GRACE_CHECKS = 5
-#: A watch of more topics than this looks up the publishers of this many at each check (in turn),
-#: and of those whose publisher count changed since they were last looked up: one look-up costs
-#: ~0.3 ms in the graph of a 200-vehicle mission, 0.1 s for the simulator's 200 inputs every second.
-#: A new publisher changes the count, so it is still seen at the next check; one that replaced
-#: another between two checks is seen within len(topics) / this many checks.
-LOOKUPS_PER_CHECK = 16
 _RMW_UNKNOWN_NAME = '_NODE_NAME_UNKNOWN_'
 
 
@@ -79,24 +75,25 @@ class SourceWatch:
         self.seen: Dict[str, Set[str]] = {}               # every unexpected publisher seen, per topic
         self.checks = 0
         self._unnamed_checks: Dict[str, int] = {}         # checks in a row with an unnamed publisher
-        self._counts: Dict[str, int] = {}                 # publishers at the last look-up, per topic
-        self._turn = 0                                    # where the next look-ups in turn start
+        self._changed: Set[str] = set(self.expected)      # publishers changed since the last look-up
 
-    def due(self, count: Callable[[str], int]) -> List[str]:
-        """The topics to look up at this check (all of a small watch); ``count(topic)``: how many
-        publishers the graph has on it now (cheaper than naming them)."""
-        topics = list(self.expected)
-        if len(topics) <= LOOKUPS_PER_CHECK:
-            return topics
-        in_turn = {topics[(self._turn + k) % len(topics)] for k in range(LOOKUPS_PER_CHECK)}
-        self._turn = (self._turn + LOOKUPS_PER_CHECK) % len(topics)
-        return [t for t in topics if t in in_turn or t in self.present or t in self._unnamed_checks
-                or count(t) != self._counts.get(t)]
+    def mark(self, topic: str) -> None:
+        """The publishers of ``topic`` changed (one matched or left the node's subscription)."""
+        if topic in self.expected:
+            self._changed.add(topic)
 
-    def update(self, topic: str, publishers: Iterable[str]) -> List[str]:
-        publishers = list(publishers)
-        self._counts[topic] = len(publishers)
+    def due(self) -> List[str]:
+        """The topics to look up at this check: those whose publishers changed since their last
+        look-up, and those with an unexpected or a still unnamed publisher (all at the first)."""
+        return [t for t in self.expected if t in self._changed or t in self.present or t in self._unnamed_checks]
+
+    def update(self, topic: str, publishers: Iterable[str], matched: Optional[int] = None) -> List[str]:
+        """``publishers``: the node names the graph has on ``topic`` now; ``matched``: how many
+        publishers the node's subscription has matched (None: not known). The graph can learn of
+        a matched publisher a moment after the match: while it names fewer, the topic stays due."""
         publishers = set(publishers)
+        if matched is None or len(publishers) >= matched:
+            self._changed.discard(topic)
         if UNNAMED in publishers:
             self._unnamed_checks[topic] = self._unnamed_checks.get(topic, 0) + 1
             if self._unnamed_checks[topic] < UNNAMED_GRACE_CHECKS:
@@ -145,19 +142,43 @@ def unexpected_in(diagnostic_values: Mapping[object, Mapping[str, str]]) -> Dict
 def watch_publishers(node, watch: SourceWatch, period_s: float,
                      on_new: Callable[[str, List[str]], None]):
     """Check ``watch``'s topics on ``node``'s graph now and every ``period_s`` of wall time (steady
-    clock: the check must run while sim time stands still; a large watch looks up some topics at
-    each, SourceWatch.due); ``on_new(topic, nodes)`` for each new unexpected publisher. Returns the
-    timer."""
+    clock: the check must run while sim time stands still); ``on_new(topic, nodes)`` for each new
+    unexpected publisher. Returns the timer.
+
+    A graph look-up walks the whole graph (~0.4 ms per topic with 200 vehicles in the graph, so
+    looking up every input every second cost a 200-vehicle process a third of its CPU). The node's
+    own subscription on a topic says when its publishers change: its "matched" event fires for
+    every publisher that matches or leaves, so a topic is looked up only then (and while it has an
+    unexpected or an unnamed publisher). A topic the node does not subscribe to is looked up at
+    every check."""
     from rclpy.clock import Clock, ClockType
+    subscriptions = {sub.topic_name: sub for sub in node.subscriptions if sub.topic_name in watch.expected}
+    for topic, sub in subscriptions.items():
+        _on_publishers_changed(node, sub, lambda _info, topic=topic: watch.mark(topic))
+    unsubscribed = [topic for topic in watch.expected if topic not in subscriptions]
 
     def check():
         watch.checks += 1
-        for topic in watch.due(node.count_publishers):
+        for topic in unsubscribed:
+            watch.mark(topic)
+        for topic in watch.due():
             publishers = [node_fqn(info.node_name, info.node_namespace)
                           for info in node.get_publishers_info_by_topic(topic)]
-            new = watch.update(topic, publishers)
+            matched = subscriptions[topic].get_publisher_count() if topic in subscriptions else None
+            new = watch.update(topic, publishers, matched)
             if new:
                 on_new(topic, new)
 
     check()
     return node.create_timer(period_s, check, clock=Clock(clock_type=ClockType.STEADY_TIME))
+
+
+def _on_publishers_changed(node, subscription, callback) -> None:
+    """``callback(info)`` on ``subscription``'s matched event, attached after its creation the way
+    ``create_subscription`` attaches its own event handlers (destroyed with the subscription)."""
+    from rclpy.event_handler import EventHandler, QoSSubscriptionEventType
+    handler = EventHandler(callback_group=subscription.callback_group, callback=callback,
+                           event_type=QoSSubscriptionEventType.RCL_SUBSCRIPTION_MATCHED,
+                           parent_impl=subscription.handle)
+    subscription.event_handlers.append(handler)
+    node.add_waitable(handler)

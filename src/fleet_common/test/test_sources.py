@@ -68,38 +68,54 @@ def fleet_watch(n):
     return src.SourceWatch({f'/auv{k}/wrench_cmd': [f'/auv{k}/hand_position_controller'] for k in range(n)})
 
 
-def look_up(w, graph):
-    """One check as watch_publishers runs it, on a graph {topic: [publisher names]}: the topics looked up."""
-    due = w.due(lambda topic: len(graph.get(topic, [])))
+def look_up(w, graph, matched=None):
+    """One check as watch_publishers runs it, on a graph {topic: [publisher names]}: the topics
+    looked up (``matched``: {topic: matched count}, default: the graph's count)."""
+    due = w.due()
     for topic in due:
-        w.update(topic, graph.get(topic, []))
+        names = graph.get(topic, [])
+        w.update(topic, names, (matched or {}).get(topic, len(names)))
     return due
 
 
-def test_a_small_watch_looks_up_every_topic_at_every_check():
-    w = fleet_watch(src.LOOKUPS_PER_CHECK)
-    assert w.due(lambda topic: 1 / 0) == list(w.expected)       # no count needed either
-
-
-def test_a_large_watch_looks_up_its_topics_in_turn_and_a_changed_count_at_once():
-    n = 3 * src.LOOKUPS_PER_CHECK + 5
-    w = fleet_watch(n)
+def test_every_topic_is_looked_up_at_the_first_check_then_only_when_its_publishers_change():
+    w = fleet_watch(50)
     graph = {topic: list(names) for topic, names in w.expected.items()}
-    seen = []
-    for _ in range(4):                                          # every topic within ceil(n / lookups) checks
-        due = look_up(w, graph)
-        assert len(due) <= src.LOOKUPS_PER_CHECK + n            # (the first check: every count is new)
-        seen += due
-    assert set(seen) == set(w.expected)
-    assert all(len(look_up(w, graph)) == src.LOOKUPS_PER_CHECK for _ in range(5))     # settled: only in turn
-    # a new publisher changes the count: looked up (and reported) at the next check, in turn or not
+    assert look_up(w, graph) == list(w.expected)
+    assert look_up(w, graph) == [] and look_up(w, graph) == []       # settled: no look-up at all
     rogue_topic = '/auv7/wrench_cmd'
     graph[rogue_topic] = graph[rogue_topic] + ['/rogue']
-    due = look_up(w, graph)
-    assert rogue_topic in due and w.present == {rogue_topic: ('/rogue',)}
-    assert all(rogue_topic in look_up(w, graph) for _ in range(3))   # while it is there
-    # a publisher replaced by another between two checks (same count): seen when its turn comes
-    swapped = '/auv30/wrench_cmd'
-    graph[swapped] = ['/impostor']
-    found = [swapped in look_up(w, graph) and w.present.get(swapped) == ('/impostor',) for _ in range(4)]
-    assert any(found)
+    w.mark(rogue_topic)                                             # its subscription matched one more
+    assert look_up(w, graph) == [rogue_topic] and w.present == {rogue_topic: ('/rogue',)}
+    assert all(look_up(w, graph) == [rogue_topic] for _ in range(3))   # while it is there
+    graph[rogue_topic] = graph[rogue_topic][:1]
+    assert look_up(w, graph) == [rogue_topic] and not w.alarm
+    assert look_up(w, graph) == []                                  # gone: settled again
+    w.mark('/not/watched')
+    assert look_up(w, graph) == []
+
+
+def test_a_publisher_replaced_by_another_between_two_checks_is_seen_at_the_next():
+    """Two matched events (one left, one came) with the same count: looked up all the same."""
+    w = fleet_watch(3)
+    graph = {topic: list(names) for topic, names in w.expected.items()}
+    look_up(w, graph)
+    graph['/auv1/wrench_cmd'] = ['/impostor']
+    w.mark('/auv1/wrench_cmd')
+    w.mark('/auv1/wrench_cmd')
+    assert look_up(w, graph) == ['/auv1/wrench_cmd'] and w.present == {'/auv1/wrench_cmd': ('/impostor',)}
+
+
+def test_a_topic_stays_due_while_the_graph_names_fewer_publishers_than_matched():
+    """The match can come before the graph knows the publisher: looked up again until it does."""
+    w = fleet_watch(1)
+    topic = '/auv0/wrench_cmd'
+    graph = {topic: ['/auv0/hand_position_controller']}
+    look_up(w, graph)
+    w.mark(topic)
+    assert look_up(w, graph, matched={topic: 2}) == [topic] and not w.alarm     # not in the graph yet
+    graph[topic] = graph[topic] + ['/rogue']
+    assert look_up(w, graph, matched={topic: 2}) == [topic] and w.present == {topic: ('/rogue',)}
+    graph[topic] = graph[topic][:1]
+    assert look_up(w, graph, matched={topic: 1}) == [topic]
+    assert look_up(w, graph, matched={topic: 1}) == []
