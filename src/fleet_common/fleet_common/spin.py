@@ -11,6 +11,7 @@ import contextlib
 import os
 import re
 import sys
+from typing import Callable
 
 import rclpy
 from rclpy.exceptions import InvalidParameterTypeException, ParameterException
@@ -29,6 +30,13 @@ def make_executor(kind: str = None):
     return SingleThreadedExecutor()
 
 
+#: Events handled between two looks at whether to stop (the end, a signal, shutdown): a look costs
+#: about what dispatching an event costs (more in a process of many nodes), so looking after every
+#: event took ~10 % of a busy process. With IDLE_WAIT_S, an idle process still sees a stop within
+#: EVENTS_PER_LOOK x IDLE_WAIT_S = 0.32 s.
+EVENTS_PER_LOOK = 16
+IDLE_WAIT_S = 0.02
+
 #: After every node of the process is done: keep spinning this long, so that the reliable
 #: protocol delivers (and repeats, if need be) the last messages before the participant goes.
 END_LINGER_S = 0.5
@@ -37,6 +45,13 @@ END_LINGER_S = 0.5
 def _all_done(nodes) -> bool:
     """Nodes that end by themselves (``exit_at_end``) set ``done`` once their last step is out."""
     return bool(nodes) and all(getattr(node, 'done', False) for node in nodes)
+
+
+def spin_until(executor, stop: Callable[[], bool]) -> None:
+    """Dispatch the executor's events until ``stop()`` (looked at every EVENTS_PER_LOOK events)."""
+    while not stop():
+        for _ in range(EVENTS_PER_LOOK):
+            executor.spin_once(timeout_sec=IDLE_WAIT_S)
 
 
 def _linger(executor) -> None:
@@ -79,8 +94,7 @@ def spin(nodes, executor=None) -> None:
     try:
         with profiled(nodes):
             # spin() of the EventsExecutor does not return on shutdown (rclpy 7): loop on spin_once.
-            while rclpy.ok() and not _all_done(nodes):
-                executor.spin_once(timeout_sec=0.2)
+            spin_until(executor, lambda: not rclpy.ok() or _all_done(nodes))
             if _all_done(nodes):
                 _linger(executor)
     except (KeyboardInterrupt, ExternalShutdownException):

@@ -157,15 +157,14 @@ def _finished(nodes: Sequence[Any], recorder) -> bool:
 def spin(nodes: Sequence[Any], recorder, stop: Dict[str, Any]) -> None:
     """Every node on one executor until a signal, the end (``_finished``) or rclpy shutdown."""
     import rclpy
-    from fleet_common.spin import make_executor, profiled
+    from fleet_common.spin import make_executor, profiled, spin_until
     executor = make_executor()
     every = [*([recorder] if recorder is not None else []), *nodes]
     for node in every:
         executor.add_node(node)
     try:
         with profiled(every):
-            while stop['signal'] is None and rclpy.ok() and not _finished(nodes, recorder):
-                executor.spin_once(timeout_sec=0.1)
+            spin_until(executor, lambda: stop['signal'] is not None or not rclpy.ok() or _finished(nodes, recorder))
     finally:
         executor.shutdown()
 
