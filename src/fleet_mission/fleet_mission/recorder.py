@@ -88,8 +88,11 @@ from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.rosbag2.enums import CompressionFormat, CompressionMode
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
+from fleet_common.spin import spin_until
+
 from .bag_recovery import RecoveryError, custom_data_record, recover_bag
 from .live_view import LiveViewError
+from .message_writer import MessageWriter
 from .timeline import CLOCK_TYPE, LOG_TIMES, Timeline, TimelineError
 
 NODE_NAME = 'fleet_recorder'
@@ -458,6 +461,8 @@ class StreamProgress:
     def __init__(self, topics: Sequence[str]):
         self._newest: Dict[str, Optional[int]] = {normalize_topic(t): None for t in topics}
         self._unseen = len(self._newest)
+        self._oldest: Optional[int] = None     # the minimum once every topic has a stamp
+        self._at_oldest = 0                    # topics whose newest stamp is that minimum
         self.progress_ns: Optional[int] = None
 
     def update(self, topic: str, stamp_ns: Optional[int]) -> Optional[int]:
@@ -466,12 +471,23 @@ class StreamProgress:
         before = self._newest[topic]
         if before is not None and stamp_ns <= before:
             return None
+        self._newest[topic] = stamp_ns
         if before is None:
             self._unseen -= 1
-        self._newest[topic] = stamp_ns
-        if self._unseen:
+            return None if self._unseen else self._moved(self._recount())
+        if self._unseen or before != self._oldest:
             return None
-        oldest = min(self._newest.values())
+        # The minimum moves only when the last topic at it moves on: one pass over the topics
+        # per step, not one per message (a 200-vehicle recording has 800 progress topics).
+        self._at_oldest -= 1
+        return None if self._at_oldest else self._moved(self._recount())
+
+    def _recount(self) -> int:
+        self._oldest = min(self._newest.values())
+        self._at_oldest = sum(1 for stamp in self._newest.values() if stamp == self._oldest)
+        return self._oldest
+
+    def _moved(self, oldest: int) -> Optional[int]:
         if self.progress_ns is not None and oldest <= self.progress_ns:
             return None
         self.progress_ns = oldest
@@ -639,7 +655,8 @@ class BagRecorder(Node):
         writer.open()
         try:
             check_flush_support(writer)
-        except RuntimeError:
+            self._messages = MessageWriter(writer)
+        except RuntimeError:   # MessageWriterError too: internals this rosbags lacks
             writer.abort()
             raise
         writer.storage.bio.write(custom_data_record(custom))
@@ -779,6 +796,9 @@ class BagRecorder(Node):
                     self._adapt_subscription(topic)
             if not self._discover:
                 return
+            if not self._record_all and all(n in self._topics or n in self._failed for n in self._wanted):
+                self.check_ready()    # every wanted topic is subscribed: no graph walk (7 ms with 200 vehicles)
+                return
             graph = self.get_topic_names_and_types()
         except Exception as err:  # context shutting down
             self.get_logger().debug(f'graph look-up failed: {err}')
@@ -818,9 +838,8 @@ class BagRecorder(Node):
         return offered or [to_bag_qos(topic.qos)]
 
     def _add_connection(self, topic: _Topic) -> None:
-        topic.connection = self._writer.add_connection(
-            topic.name, topic.msgtype, typestore=self._typestore,
-            offered_qos_profiles=self._offered_qos(topic))
+        topic.connection = self._messages.add_connection(topic.name, topic.msgtype, self._typestore,
+                                                         self._offered_qos(topic))
 
     def _on_message(self, topic: _Topic, data: bytes) -> None:
         wall_ns = time.time_ns()
@@ -833,7 +852,7 @@ class BagRecorder(Node):
         try:
             if topic.connection is None:  # created at the first message: publishers are known
                 self._add_connection(topic)
-            self._writer.write(topic.connection, log_ns, data)
+            self._messages.write(topic.connection, log_ns, data)
         except Exception as err:  # one bad message must not end the recording
             topic.errors += 1
             if topic.errors == 1:
@@ -1113,9 +1132,8 @@ def _spin_until_done(recorder: BagRecorder, executor_kind: str, stop: dict) -> N
     else:
         executor = SingleThreadedExecutor(context=recorder.context)
     executor.add_node(recorder)
-    while (stop['signal'] is None and not recorder.end_finished
-           and rclpy.ok(context=recorder.context)):
-        executor.spin_once(timeout_sec=0.1)
+    spin_until(executor, lambda: stop['signal'] is not None or recorder.end_finished
+               or not rclpy.ok(context=recorder.context))
     if stop['signal'] is not None:
         recorder.get_logger().info(f'{signal.Signals(stop["signal"]).name}: closing the bag')
     elif recorder.end_finished:

@@ -417,3 +417,25 @@ def _mcap_size(bag):
 def test_progress_is_the_oldest_newest_stamp_over_the_progress_topics(updates, reported):
     progress = rec.StreamProgress(['/a', 'b'])
     assert [progress.update(topic, stamp) for topic, stamp in updates] == reported
+
+
+def test_progress_equals_the_minimum_recomputed_at_every_message():
+    """The incremental minimum against the definition, on random lockstep-like arrival orders
+    (each step's stamp on every topic, shuffled, with repeats, late stamps and foreign topics)."""
+    import random
+    rng = random.Random(7)
+    topics = [f'/auv{k}/{s}' for k in range(6) for s in ('odom', 'hand_state')]
+    for _ in range(20):
+        progress, newest, reported = rec.StreamProgress(topics), {}, None
+        for step in range(30):
+            late = [(rng.choice(topics), rng.randrange(step * 100 + 1)) for _ in range(3)]
+            arrivals = [(t, step * 100) for t in topics] + late + [('/other', step * 100)]
+            rng.shuffle(arrivals)
+            for topic, stamp in arrivals:
+                got = progress.update(topic, stamp)
+                if topic in topics:
+                    newest[topic] = max(stamp, newest.get(topic, stamp))
+                oldest = min(newest.values()) if len(newest) == len(topics) else None
+                expected = oldest if oldest is not None and (reported is None or oldest > reported) else None
+                assert got == expected
+                reported = expected if expected is not None else reported
