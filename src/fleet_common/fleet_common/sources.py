@@ -162,9 +162,14 @@ def watch_publishers(node, watch: SourceWatch, period_s: float,
         for topic in unsubscribed:
             watch.mark(topic)
         for topic in watch.due():
-            publishers = [node_fqn(info.node_name, info.node_namespace)
-                          for info in node.get_publishers_info_by_topic(topic)]
-            matched = subscriptions[topic].get_publisher_count() if topic in subscriptions else None
+            try:
+                publishers = [node_fqn(info.node_name, info.node_namespace)
+                              for info in node.get_publishers_info_by_topic(topic)]
+                matched = subscriptions[topic].get_publisher_count() if topic in subscriptions else None
+            except Exception:   # noqa: BLE001 - the timer fired while the process shuts down
+                if node.context.ok():
+                    raise
+                return
             new = watch.update(topic, publishers, matched)
             if new:
                 on_new(topic, new)
