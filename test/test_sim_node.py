@@ -1,5 +1,7 @@
 """auv_fleet_sim as its own process: lockstep stepping, odometry against the model,
 obstacle tracks, rejection of bad commands, bit-identical repeat runs."""
+import time
+
 import numpy as np
 import pytest
 
@@ -180,6 +182,56 @@ def test_realtime_mode_paces_by_wall_clock_and_uses_the_latest_command(procs, ro
     assert np.all(np.diff(stamps) > 0) and np.all(np.diff(stamps) % 100_000_000 == 0)
     # auv0 (10 N) speeds up from 1 m/s towards 1.6 m/s; auv1 (no command: zero thrust) slows down.
     assert series['auv0'][-1, 8] > 1.1 > series['auv1'][-1, 8]
+
+
+def test_realtime_diagnostics_wait_for_the_answers_and_come_without_them(procs, ros_in_test, tmp_path):
+    """Real time: the diagnostics due at a state go out once every vehicle has answered it (not
+    between the state and its answers); when a vehicle stops answering they come at the next tick."""
+    from diagnostic_msgs.msg import DiagnosticArray
+    from fleet_common import conversions as cv
+    from fleet_common.qos import COMMAND_QOS, STATE_QOS
+    from geometry_msgs.msg import WrenchStamped
+    from nav_msgs.msg import Odometry
+
+    node, executor = make_node(ros_in_test, 'rt_slow_answerer')
+    pubs = {v: node.create_publisher(WrenchStamped, f'/{v}/wrench_cmd', COMMAND_QOS) for v in NAMES}
+    answered = {v: set() for v in NAMES}
+    late, seen = [], []         # auv1's answers, sent 50 ms after its state; (stamp, auv1 answered it)
+    phase = {'auv1_answers': True}
+
+    def answer(v, stamp):
+        pubs[v].publish(cv.arrays_to_wrench(v, stamp, [5.0, 0.0, 0.0]))
+        answered[v].add(stamp)
+
+    def on_odom(v, msg):
+        stamp = cv.stamp_to_ns(msg.header.stamp)
+        if v == 'auv0':
+            answer(v, stamp)
+        elif phase['auv1_answers']:
+            late.append((time.monotonic() + 0.05, stamp))
+
+    def send_late():
+        while late and late[0][0] <= time.monotonic():
+            answer('auv1', late.pop(0)[1])
+
+    def on_diagnostics(msg):
+        if any(status.name.startswith('fleet_sim') for status in msg.status):
+            stamp = cv.stamp_to_ns(msg.header.stamp)
+            seen.append((stamp, stamp in answered['auv1']))
+
+    for v in NAMES:
+        node.create_subscription(Odometry, f'/{v}/odom', lambda m, v=v: on_odom(v, m), STATE_QOS)
+    node.create_subscription(DiagnosticArray, '/diagnostics', on_diagnostics, 50)
+    node.create_timer(0.005, send_late)
+    sim = procs.start_node('sim', 'auv_fleet_sim', 'fleet_sim',
+                           ['--params-file', str(sim_params(tmp_path, time_mode='realtime'))])
+    assert spin_until(executor, lambda: len(seen) >= 3, 30, watch=[sim]), sim.log_tail()
+    # Every one after the first (sent before any state) waited for auv1's answer, 50 ms late.
+    assert all(done for _, done in seen[1:]), seen
+    phase['auv1_answers'] = False
+    since = len(seen)
+    assert spin_until(executor, lambda: len(seen) >= since + 2, 30, watch=[sim]), sim.log_tail()
+    assert not any(done for _, done in seen[since + 1:]), seen
 
 
 def test_realtime_mode_reports_the_state_stamp_to_command_latency(procs, ros_in_test, tmp_path):

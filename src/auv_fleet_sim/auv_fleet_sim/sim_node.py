@@ -26,6 +26,9 @@ Time modes:
   realtime  paced by the wall clock; the latest command of each vehicle is used. The latency
             from a state's stamp (the tick at which sim time reached it) to the receipt of each
             vehicle's command for that stamp is reported in /diagnostics and logged at the end time.
+            Once every vehicle has answered a state, the next interval is integrated ahead (taken
+            at the tick only if no command changed since) and the diagnostics due at that state go
+            out: at the tick itself only the state is computed and sent.
 
 Sources (fleet_common.sources): <v>/wrench_cmd is expected from ``expected_publishers.wrench_cmd``
 (the vehicle's controller); another publisher is an ERROR in /diagnostics and one log line.
@@ -196,6 +199,7 @@ class FleetSimNode(Node):
             # Sim time reaches a state's stamp at the tick that publishes it: stamp -> tick wall time
             # for the last few states, and stamp -> command received [ms] (first per vehicle and stamp).
             self.tick_wall_of_stamp = collections.OrderedDict()
+            self.held_diagnostics_stamp = None
             self.command_latency_ms = collections.deque(maxlen=100_000)
             # One tick per state period: rcl timers keep absolute deadlines, so states go out on time.
             self.create_timer(self.state_period_ns / NS_PER_S, self._realtime_tick, clock=self.steady_clock)
@@ -320,8 +324,11 @@ class FleetSimNode(Node):
             self._record_command_latency(stamp_ns)
         self.last_command_ns[name] = stamp_ns
         self.world.set_command(index, cv.tau_from_wrench(force, torque))
-        if self.time_mode == 'lockstep' and self.barrier.arrive(name, stamp_ns) and self.barrier.complete:
-            self._step_lockstep()
+        if self.barrier.arrive(name, stamp_ns) and self.barrier.complete:
+            if self.time_mode == 'lockstep':
+                self._step_lockstep()
+            else:
+                self._after_realtime_answers()
 
     # ---------------------------------------------------------------- lockstep
     def _ready_to_start(self) -> bool:
@@ -436,6 +443,7 @@ class FleetSimNode(Node):
     # ---------------------------------------------------------------- real time
     def _realtime_tick(self):
         now = time.monotonic()
+        self._publish_held_diagnostics()           # a vehicle did not answer the last state in time
         if self.wall_start is None:
             if not self._ready_to_start():
                 return
@@ -450,6 +458,19 @@ class FleetSimNode(Node):
             if self.steps < due_steps:
                 continue
             self._publish_realtime_state(now)
+
+    def _after_realtime_answers(self):
+        """Every vehicle answered the last state: now do what the next tick would do before it could
+        publish (integrate the next interval, exact unless a command changes before the tick), and
+        send the diagnostics held back from the tick, so neither delays a state or its answers."""
+        self._publish_held_diagnostics()
+        if not self.finished:
+            self.world.precompute(self.state_period_ns)
+
+    def _publish_held_diagnostics(self):
+        if self.held_diagnostics_stamp is not None:
+            stamp, self.held_diagnostics_stamp = self.held_diagnostics_stamp, None
+            self._publish_diagnostics(stamp)
 
     def _publish_realtime_state(self, tick_wall: float):
         self.tick_wall_of_stamp[self.world.t_ns] = tick_wall
@@ -479,7 +500,8 @@ class FleetSimNode(Node):
         nu_r, omega_r = world.water_velocity_arrays()
         if self.end_time_ns and t_ns >= self.end_time_ns:
             self.finished = True
-        self.barrier.open(t_ns, skip=self.unresponsive)
+        # Real time: the barrier only tells when every answer is in (muted vehicles give none).
+        self.barrier.open(t_ns, skip=self.unresponsive if self.time_mode == 'lockstep' else self.muted)
         self.step_opened_wall = time.monotonic()
         # What the loop waits on goes first; clock, obstacles and diagnostics after. Lockstep:
         # every odometry first (the supervisor needs all of them before any controller can
@@ -505,7 +527,10 @@ class FleetSimNode(Node):
             self.last_obstacle_ns = t_ns
             self.obstacle_pub.publish(cv.array_to_obstacles(t_ns, world.obstacles.ids, world.obstacle_rows()))
         if self.diag_cadence.due(t_ns, force=self.finished):
-            self._publish_diagnostics(stamp)
+            if self.time_mode == 'realtime' and not self.finished:
+                self.held_diagnostics_stamp = stamp    # sent once the answers are in: _after_realtime_answers
+            else:
+                self._publish_diagnostics(stamp)
         self.tf_pub.publish(self.tf_encoder.encode(t_ns, eta, q))
         # /clock last: everything else of step k is already published when its clock goes out.
         clock = ClockMsg()

@@ -86,6 +86,7 @@ class FleetWorld:
         self.tau = np.zeros((n, 3))          # held command, already clipped
         self.saturated = np.zeros((n, 3), bool)
         self.stats = ActuatorStats.zeros(n)
+        self._ahead = None                   # (from state, inputs key, state): see precompute()
 
     @property
     def n(self) -> int:
@@ -108,16 +109,38 @@ class FleetWorld:
         np.maximum(stats.max_excess[index], np.abs(tau_raw[0] - clipped[0]), out=stats.max_excess[index])
         return saturated[0]
 
-    def advance(self, duration_ns: int) -> None:
-        """Integrate the fleet by ``duration_ns`` (a whole number of physics steps) with held inputs."""
+    def _physics_steps(self, duration_ns: int) -> int:
         steps, remainder = divmod(int(duration_ns), self.physics_dt_ns)
         if remainder:
             raise ValueError(f'advance of {duration_ns} ns is not a multiple of the physics step '
                              f'{self.physics_dt_ns} ns')
+        return steps
+
+    def _integrated(self, steps: int) -> FleetState:
+        return self.model.rk4_substeps(self.state, self.tau, self.physics_dt_ns / NS_PER_S,
+                                       steps, self.current_ned, self.actuation)
+
+    def _inputs_key(self, steps: int):
+        """What an integration of ``steps`` from now depends on, besides the state object itself."""
+        return (self.t_ns, steps, self.tau.tobytes(), self.current_ned.tobytes(), self.actuation)
+
+    def precompute(self, duration_ns: int) -> None:
+        """Integrate the next ``duration_ns`` now, with the inputs held now: the next :meth:`advance`
+        over that interval takes the result if no input changed meanwhile, else integrates anew. The
+        real-time simulator does this once a step's commands are in, so that its next tick only publishes."""
+        steps = self._physics_steps(duration_ns)
+        self._ahead = (self.state, self._inputs_key(steps), self._integrated(steps)) if steps else None
+
+    def advance(self, duration_ns: int) -> None:
+        """Integrate the fleet by ``duration_ns`` (a whole number of physics steps) with held inputs."""
+        steps = self._physics_steps(duration_ns)
         if steps == 0:
             return
-        self.state = self.model.rk4_substeps(self.state, self.tau, self.physics_dt_ns / NS_PER_S,
-                                             steps, self.current_ned, self.actuation)
+        ahead, self._ahead = self._ahead, None
+        if ahead is not None and ahead[0] is self.state and ahead[1] == self._inputs_key(steps):
+            self.state = ahead[2]
+        else:
+            self.state = self._integrated(steps)
         self.stats.saturated_time_s += np.any(self.saturated, axis=1) * (steps * self.physics_dt_ns / NS_PER_S)
         self.t_ns += steps * self.physics_dt_ns
 

@@ -101,6 +101,63 @@ def test_one_long_advance_equals_its_physics_steps(model):
     np.testing.assert_allclose(a.state.to_array(), b.state.to_array(), rtol=0, atol=1e-12)
 
 
+def _same_state(a, b):
+    for name in ('eta_ned', 'q_ned_body', 'nu_r_body', 'omega_body'):
+        np.testing.assert_array_equal(getattr(a, name), getattr(b, name))
+
+
+def _two_worlds(model):
+    positions = ((0.0, 0.0, 10.0), (5.0, 15.0, 12.0))
+    first, second = (world(model, positions, current=(0.2, -0.1, 0.0)) for _ in range(2))
+    for w in (first, second):
+        w.set_command(0, [20.0, 1.0, -2.0])
+        w.set_command(1, [10.0, -0.5, 0.5])
+        w.advance(100 * MS)
+    return first, second
+
+
+def test_a_precomputed_interval_is_the_same_integration_bit_for_bit(model):
+    ahead, plain = _two_worlds(model)
+    ahead.precompute(100 * MS)
+    precomputed = ahead._ahead[2]
+    _same_state(ahead.state, plain.state)              # nothing moves until advance
+    assert ahead.t_ns == plain.t_ns
+    ahead.advance(100 * MS)
+    plain.advance(100 * MS)
+    assert ahead.state is precomputed                  # taken, not integrated again
+    _same_state(ahead.state, plain.state)
+    np.testing.assert_array_equal(ahead.stats.saturated_time_s, plain.stats.saturated_time_s)
+
+
+@pytest.mark.parametrize('change', ['command', 'duration', 'current'])
+def test_a_precomputed_interval_is_dropped_when_an_input_changed(model, change):
+    """A command that came after the precompute (or another interval, or another current) is integrated
+    anew: the result is what a world that never precomputed gives, not the stale one."""
+    ahead, plain = _two_worlds(model)
+    ahead.precompute(100 * MS)
+    stale = ahead._ahead[2]
+    duration = 100 * MS
+    for w in (ahead, plain):
+        if change == 'command':
+            w.set_command(1, [40.0, 3.0, 3.0])
+        elif change == 'current':
+            w.current_ned = np.array([0.0, 0.5, 0.0])
+        else:
+            duration = 200 * MS
+        w.advance(duration)
+    _same_state(ahead.state, plain.state)
+    assert not np.array_equal(ahead.state.eta_ned, stale.eta_ned)
+
+
+def test_a_precomputed_interval_is_used_once(model):
+    ahead, plain = _two_worlds(model)
+    ahead.precompute(100 * MS)
+    for w in (ahead, plain):
+        w.advance(100 * MS)
+        w.advance(100 * MS)                            # the second interval is integrated from its own start
+    _same_state(ahead.state, plain.state)
+
+
 def test_construction_checks(model):
     state = initial_fleet_state([[0, 0, 0], [0, 5, 0]], np.zeros((2, 3)), 1.0)
     with pytest.raises(ValueError, match='2 vehicle states'):
