@@ -149,6 +149,45 @@ def test_mu_for_every_vehicle_and_status_match_the_core(procs, ros_in_test, tmp_
     assert (body.pose.position.x, body.pose.position.y) == (100.0, -10.0)
 
 
+def test_realtime_update_waits_its_delay_and_computes_the_same_mu(procs, ros_in_test, tmp_path):
+    """time_mode realtime: mu for a step comes realtime_update_delay_s (wall) after its last odometry,
+    not before, and is the mu of those states."""
+    import time
+    from geometry_msgs.msg import AccelStamped
+    delay_s = 0.05
+    proc = procs.start_node('sup', 'nsb_controller', 'nsb_supervisor', ['--params-file', str(supervisor_params(
+        tmp_path, time_mode='realtime', realtime_update_delay_s=delay_s, markers_rate_hz=0.0))])
+    fleet = Fleet(ros_in_test)
+    received = {}
+    for v in NAMES:
+        fleet.node.create_subscription(AccelStamped, f'/{v}/hand_accel_cmd', lambda m, v=v: received.setdefault(
+            (v, m.header.stamp.sec * 10**9 + m.header.stamp.nanosec), time.monotonic()), 10)
+    assert spin_until(fleet.executor, fleet.matched, 30, watch=[proc]), proc.log_tail()
+    fleet.publish_obstacle()
+    fleet.obstacle_acknowledged()
+    waits = []
+    for k in range(6):
+        sent = time.monotonic()
+        fleet.publish(k)
+        t_ns = k * DT_NS
+        assert spin_until(fleet.executor, lambda: all((v, t_ns) in received for v in NAMES), 10,
+                          watch=[proc]), proc.log_tail()
+        waits.append(min(received[(v, t_ns)] for v in NAMES) - sent)
+    assert min(waits) >= delay_s, waits
+    # What is computed is the lockstep supervisor's: the core's mu for those states.
+    from nsb_controller.nsb import NsbSupervisor
+    from nsb_controller.parameters import mission_config_from_parameters
+    from fleet_scenario import scenario as scn
+    sc = scn.load(__import__('harness').REPO / 'config' / 'scenarios' / 'paper_spiral.yaml')
+    core = NsbSupervisor(mission_config_from_parameters(scn.supervisor_parameters(sc))[1])
+    obstacles = np.array([[100, -10, 0, 0, 0, 0, 10, 20.0]])
+    for k in range(6):
+        eta, nu = fleet.state(k)
+        out = core.step(eta + np.array([H, 0, 0]), np.tile(nu, (3, 1)), obstacles, dt=0.1)
+        got = np.array([fleet.mu[v][k * DT_NS] for v in NAMES])
+        np.testing.assert_allclose(got, out.mu_ned, rtol=1e-9, atol=1e-12)
+
+
 def test_vehicle_whose_odometry_stops_is_flagged_and_others_commanded(procs, ros_in_test, tmp_path):
     proc = procs.start_node('sup', 'nsb_controller', 'nsb_supervisor',
                             ['--params-file', str(supervisor_params(tmp_path))])

@@ -171,6 +171,7 @@ SCHEMA: Dict[str, Any] = {
         'path_velocity': P('supervisor', 'path_velocity'),
         'state_timeout_s': P('supervisor', 'state_timeout_s'),
         'lockstep_wait_s': P('supervisor', 'lockstep_wait_s'),
+        'realtime_update_delay_s': P('supervisor', 'realtime_update_delay_s'),
         'markers_rate_hz': P('supervisor', 'markers_rate_hz'),
         'gains': {name: P('supervisor', f'gains.{name}')
                   for name in ('lambda_p1', 'lambda_d1', 'lambda_p2', 'lambda_d2', 'v2_max', 'lambda_p3', 'lambda_i3')},
@@ -785,6 +786,8 @@ def supervisor_parameters(scenario: Scenario) -> Dict[str, Any]:
         'max_vertical_speed_mps': sup['max_vertical_speed_mps'],
         'path_velocity': sup['path_velocity'],
         'lockstep_wait_s': sup['lockstep_wait_s'],
+        'time_mode': d['simulation']['time_mode'],
+        'realtime_update_delay_s': sup['realtime_update_delay_s'],
         'markers_rate_hz': sup['markers_rate_hz'],
         **{f'obstacle_avoidance.{name}': value for name, value in oa.items()},
         'xi0': math.nan,

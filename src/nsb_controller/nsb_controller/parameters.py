@@ -12,7 +12,7 @@ from typing import Any, Dict, List, Mapping, Tuple
 
 import numpy as np
 
-from fleet_common.fleet_parameters import HAND_LENGTH
+from fleet_common.fleet_parameters import HAND_LENGTH, TIME_MODES
 from fleet_common.parameter_spec import ParameterSpec, check
 from fleet_common.sources import DEFAULT_CHECK_PERIOD_S, SIMULATOR_NODE
 
@@ -41,6 +41,12 @@ SUPERVISOR_PARAMETERS: List[ParameterSpec] = [
     ParameterSpec('state_timeout_s', 1.0, 'a vehicle whose odometry is older than this is stale', 0.01, 60.0,
                   unit='s'),
     ParameterSpec('lockstep_wait_s', 0.3, 'wall time to wait for missing odometry of a step', 0.001, 10.0, unit='s'),
+    _start_up('time_mode', 'lockstep', "'lockstep': update as soon as a step's odometry is in (every step waits "
+              "for it); 'realtime': realtime_update_delay_s later", choices=TIME_MODES),
+    ParameterSpec('realtime_update_delay_s', 0.01, "realtime: wall time from a step's last odometry to the update. "
+                  'The controllers answer each state with the latest mu, so on a shared machine (one container, '
+                  'few cores) they answer first; mu is still in long before the next state. 0 = at once',
+                  0.0, 0.05, unit='s'),
     ParameterSpec('markers_rate_hz', 5.0, 'rate of /fleet/markers', 0.0, 100.0, unit='Hz'),
     ParameterSpec('end_time_s', 0.0, 'the mission\'s last step: with exit_at_end, exit once its update is '
                   'published; 0 = no end', 0.0, 1e9, unit='s'),

@@ -11,7 +11,9 @@ COLAV pairs while active; the path) and /diagnostics.
 
 Updates are driven by state stamps: when every non-stale vehicle's odometry for stamp t is
 in (or ``lockstep_wait_s`` of wall time has passed), it computes mu from the states at t and
-stamps it t, so the hand-position controllers can answer the simulator in lockstep. Between
+stamps it t, so the hand-position controllers can answer the simulator in lockstep. In real time
+(``time_mode``) the controllers answer with the latest mu, and the update comes
+``realtime_update_delay_s`` later, after their answers on a shared machine. Between
 updates at ``rate_hz`` it re-sends the held mu with the newer stamp (zero-order hold).
 A vehicle whose odometry is older than ``state_timeout_s`` is stale: flagged in status and
 diagnostics, left out of formation and path tasks (others keep their slots), still avoided,
@@ -22,6 +24,7 @@ one log line.
 """
 from __future__ import annotations
 
+import math
 import time
 from functools import partial
 from typing import Dict, List, Optional
@@ -87,6 +90,8 @@ class NsbSupervisorNode(Node):
         self.period_ns = int(round(NS_PER_S / values['rate_hz']))
         self.state_timeout_ns = int(values['state_timeout_s'] * NS_PER_S)
         self.lockstep_wait_s = values['lockstep_wait_s']
+        self.realtime = values['time_mode'] == 'realtime'
+        self.update_delay_s = values['realtime_update_delay_s']
         self.end_time_ns = int(round(values['end_time_s'] * NS_PER_S)) if values['exit_at_end'] else 0
         self.done = False              # the last step is published: fleet_common.spin lets the process exit
         markers_rate = values['markers_rate_hz']
@@ -128,6 +133,8 @@ class NsbSupervisorNode(Node):
         self.pending_since = 0.0
         self.last_update_ns: Optional[int] = None
         self.last_sent_ns: Optional[int] = None
+        self.held_ns: Optional[int] = None     # real time: the step whose update waits (_update_held)
+        self.held_since = 0.0
         self.last_output = None
         self.mu_ned = np.zeros((self.n, 3))
         self.stale = np.zeros(self.n, bool)
@@ -160,6 +167,9 @@ class NsbSupervisorNode(Node):
         self.diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
         # Wall-clock waits must fire even while sim time stands still (lockstep).
         self.create_timer(0.02, self._on_wall_timer, clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self.delay_timer = None        # real time: fires realtime_update_delay_s after a step is in
+        if self.update_delay_s > 0:
+            self._update_delay_timer()
         state_sources = values['expected_publishers.state']
         self.sources = src.SourceWatch({
             **{f'/{name}/odom': src.for_vehicle(state_sources, name) for name in self.names},
@@ -208,6 +218,10 @@ class NsbSupervisorNode(Node):
         self.period_ns = int(round(NS_PER_S / values['rate_hz']))
         self.state_timeout_ns = int(values['state_timeout_s'] * NS_PER_S)
         self.lockstep_wait_s = values['lockstep_wait_s']
+        if values['realtime_update_delay_s'] != self.update_delay_s:
+            self.update_delay_s = values['realtime_update_delay_s']
+            if self.update_delay_s > 0:
+                self._update_delay_timer()
 
     # ---------------------------------------------------------------- inputs
     def _stamp_status(self, guard: val.StampGuard, topic: str, t_ns: int):
@@ -260,7 +274,7 @@ class NsbSupervisorNode(Node):
             guard.last_ns = None
         self.stamp_ns[:] = -1
         self.water_stamp_ns[:] = -1
-        self.pending_ns = self.last_update_ns = self.last_sent_ns = None
+        self.pending_ns = self.last_update_ns = self.last_sent_ns = self.held_ns = None
         self.last_markers_ns = None
         self.diag_cadence.restart()
         self.tracks.clear()
@@ -286,7 +300,32 @@ class NsbSupervisorNode(Node):
     def _on_wall_timer(self):
         self._maybe_update(waited=True)
 
+    def _update_delay_timer(self):
+        """The one-shot timer of realtime_update_delay_s (a new value replaces the old timer)."""
+        if self.delay_timer is not None:
+            self.destroy_timer(self.delay_timer)
+        self.delay_timer = self.create_timer(self.update_delay_s, self._on_delay_timer,
+                                             clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self.delay_timer.cancel()
+
+    def _on_delay_timer(self):
+        self.delay_timer.cancel()
+        self.held_since = -math.inf            # the wait is over, whatever the clocks' rounding
+        self._maybe_update(waited=True)
+
     # ---------------------------------------------------------------- update
+    def _update_held(self, t_ns: int) -> bool:
+        """Real time: the controllers answer each state with the latest mu, so the update of a step
+        that is in waits realtime_update_delay_s, and they answer first on a shared machine."""
+        if not self.realtime or self.update_delay_s <= 0 or self.delay_timer is None:
+            return False
+        now = time.monotonic()
+        if self.held_ns != t_ns:
+            self.held_ns, self.held_since = t_ns, now
+            self.delay_timer.reset()
+            return True
+        return now - self.held_since < self.update_delay_s
+
     def _maybe_update(self, waited: bool):
         t_ns = self.pending_ns
         if t_ns is None or t_ns == self.last_sent_ns:
@@ -298,9 +337,11 @@ class NsbSupervisorNode(Node):
         too_old = ~never_seen & (t_ns - self.stamp_ns > self.state_timeout_ns)
         waiting_for = ~fresh & ~too_old          # includes vehicles not heard from yet
         stale = too_old | never_seen
+        if np.any(waiting_for) and not (waited and time.monotonic() - self.pending_since >= self.lockstep_wait_s):
+            return
+        if self._update_held(t_ns):
+            return
         if np.any(waiting_for):
-            if not (waited and time.monotonic() - self.pending_since >= self.lockstep_wait_s):
-                return
             self.state_waits_expired += 1
             self.diag_cadence.extra = True     # this update's diagnostics carry the count (and so the bag)
         self._update(t_ns, stale)
