@@ -102,8 +102,8 @@ def create_node(entry: Mapping[str, Any]):
     module_name, class_name = NODE_KINDS[entry['kind']]
     node_class = getattr(importlib.import_module(module_name), class_name)
     cli_args = ['--ros-args', *entry.get('ros_args', [])]
-    if entry['kind'] == 'hand_position_controller':
-        return node_class(entry.get('namespace') or None, cli_args=cli_args)
+    if entry['kind'] == 'hand_position_controller':   # the container gives them one wall timer
+        return node_class(entry.get('namespace') or None, wall_timer=False, cli_args=cli_args)
     if entry.get('namespace'):
         cli_args += ['-r', f'__ns:=/{entry["namespace"].strip("/")}']
     return node_class(cli_args=cli_args)
@@ -131,6 +131,9 @@ def create_nodes(manifest: Mapping[str, Any]) -> Tuple[List[Any], Any, Any]:
                 nodes.append(create_node(entry))
             except (ValueError, OSError, ParameterException) as err:
                 raise ManifestError(f'{_label(entry)}: {describe_parameter_error(err)}') from err
+        from hand_position_ctrl.controller_node import share_wall_timer
+        share_wall_timer(node for node, entry in zip(nodes, manifest['nodes'])
+                         if entry['kind'] == 'hand_position_controller')
     except BaseException:
         destroy(nodes, recorder, live)
         raise

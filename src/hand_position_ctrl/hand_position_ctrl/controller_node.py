@@ -119,6 +119,7 @@ class HandPositionControllerNode(Node):
         self.updates = 0
         self.saturated_counts = np.zeros(3, int)
         self.diag_cadence = diag.Cadence()
+        self.held_diagnostics_ns = None   # real time: due at this answer, sent by the wall timer
         self.wrench_encoder = cv.VectorPairEncoder(self.body_frame)
         self.hand_encoder = cv.HandStateEncoder()
 
@@ -238,6 +239,9 @@ class HandPositionControllerNode(Node):
 
     def _on_wall_timer(self):
         now = time.monotonic()
+        if self.held_diagnostics_ns is not None:
+            t_ns, self.held_diagnostics_ns = self.held_diagnostics_ns, None
+            self._publish_diagnostics(t_ns)
         t_ns = self._state_ns()
         if (self.lockstep and t_ns is not None and t_ns != self.answered_ns
                 and now - self.state_arrival_wall >= self.mu_wait_s):
@@ -287,7 +291,10 @@ class HandPositionControllerNode(Node):
             tau, saturated, failsafe = self._failsafe_tau(), np.zeros(3, bool), True
         self._publish_wrench(t_ns, tau, saturated, failsafe)
         if self.diag_cadence.due(t_ns):
-            self._publish_diagnostics(t_ns)
+            if self.lockstep:
+                self._publish_diagnostics(t_ns)
+            else:       # real time: from the wall timer, not between this answer and the next vehicle's
+                self.held_diagnostics_ns = t_ns
         # hand_state last: everything else of this answer is already published when it goes out.
         self.hand_pub.publish(self.hand_encoder.encode(t_ns, x1, x1_dot, solve.x2_ned[0], mu, tau, saturated,
                                                        failsafe))
@@ -329,10 +336,23 @@ class HandPositionControllerNode(Node):
         self.diag_pub.publish(diag.make_array(cv.ns_to_stamp(t_ns), [status, sources]))
 
 
+def share_wall_timer(nodes) -> None:
+    """One wall timer for controller nodes created with ``wall_timer=False`` in one process, on the
+    first of them (50 nodes with a 50 Hz timer each spent a third of their process's CPU in the
+    executor waking them; 200 in one container made a third of its events)."""
+    nodes = list(nodes)
+    if not nodes:
+        return
+
+    def on_wall_timer():
+        for node in nodes:
+            node._on_wall_timer()
+    nodes[0].create_timer(WALL_TIMER_PERIOD_S, on_wall_timer, clock=Clock(clock_type=ClockType.STEADY_TIME))
+
+
 def hosted_nodes(vehicles: Optional[list]):
     """The controller nodes of one process: one (its namespace from the command line), or one per
-    vehicle sharing one wall timer (50 nodes with a 50 Hz timer each spent a third of their
-    process's CPU in the executor waking them)."""
+    vehicle sharing one wall timer (share_wall_timer)."""
     if not vehicles or len(vehicles) == 1:
         yield HandPositionControllerNode(vehicles[0] if vehicles else None)
         return
@@ -340,11 +360,7 @@ def hosted_nodes(vehicles: Optional[list]):
     for vehicle in vehicles:
         nodes.append(HandPositionControllerNode(vehicle, wall_timer=False))
         yield nodes[-1]
-
-    def on_wall_timer():
-        for node in nodes:
-            node._on_wall_timer()
-    nodes[0].create_timer(WALL_TIMER_PERIOD_S, on_wall_timer, clock=Clock(clock_type=ClockType.STEADY_TIME))
+    share_wall_timer(nodes)
 
 
 def main(args=None):
