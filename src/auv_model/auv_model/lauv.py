@@ -432,9 +432,9 @@ class LauvModel:
         """
         tau = np.atleast_2d(np.asarray(tau, dtype=float))
         lim = self.fin_moment_limits(u_r)
-        lo = np.column_stack([np.zeros(tau.shape[0]), -lim])
-        hi = np.column_stack([np.full(tau.shape[0], self.params.thrust_max_n), lim])
-        clipped = np.minimum(np.maximum(tau, lo), hi)
+        clipped = np.empty(tau.shape)
+        clipped[:, 0] = np.minimum(np.maximum(tau[:, 0], 0.0), self.params.thrust_max_n)
+        clipped[:, 1:] = np.minimum(np.maximum(tau[:, 1:], -lim), lim)
         return clipped, clipped != tau
 
     # -- forces ------------------------------------------------------------------------------------

@@ -54,15 +54,27 @@ MAX_CONDITION = 50.0            # of P M^-1 B with inputs scaled by their ranges
 
 
 def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Row-wise a x b for (n, 3) arrays, by components."""
-    return np.column_stack([a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1],
-                            a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2],
-                            a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]])
+    """Row-wise a x b for (n, 3) arrays, by components (written into one array: a node calls this
+    for one vehicle per message, where building it from columns cost more than the products)."""
+    out = np.empty((a.shape[0], 3))
+    out[:, 0] = a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1]
+    out[:, 1] = a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2]
+    out[:, 2] = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
+    return out
 
 
 def _omega_cross_l(omega_body: np.ndarray, h: float) -> np.ndarray:
     """omega x L for L = [h, 0, 0]: [0, h r, -h q]."""
-    return np.column_stack([np.zeros(omega_body.shape[0]), h * omega_body[:, 2], -h * omega_body[:, 1]])
+    out = np.zeros((omega_body.shape[0], 3))
+    out[:, 1] = h * omega_body[:, 2]
+    out[:, 2] = -h * omega_body[:, 1]
+    return out
+
+
+def _per_vehicle(mu_ned, n: int) -> np.ndarray:
+    """mu as (n, 3): one row per vehicle, or one row for all (broadcast only when it is needed)."""
+    mu = np.asarray(mu_ned, dtype=float)
+    return mu if mu.shape == (n, 3) else np.broadcast_to(mu, (n, 3))
 
 
 def _as_inputs(R_ned_body, nu_r_body, omega_body):
@@ -229,7 +241,7 @@ class HandPositionController:
 
     def solve(self, prepared: PreparedState, mu_ned) -> np.ndarray:
         """Raw (unclipped) tau (n, 3) with dx2/dt = mu_ned exactly: (P M^-1 B) tau = a + P M^-1 n."""
-        mu = np.broadcast_to(np.asarray(mu_ned, dtype=float), (prepared.R_ned_body.shape[0], 3))
+        mu = _per_vehicle(mu_ned, prepared.R_ned_body.shape[0])
         a = np.einsum("nji,nj->ni", prepared.R_ned_body, mu) - prepared.coriolis_hand_body   # R^T mu - omega x s
         return (a + prepared.model_term_body) @ self._A_inv_T
 
@@ -247,7 +259,7 @@ class HandPositionController:
 
     def command_prepared(self, prepared: PreparedState, mu_ned, t_s: Optional[float] = None) -> HandCommand:
         """:meth:`command` for a state already :meth:`prepare`d."""
-        mu = np.broadcast_to(np.asarray(mu_ned, dtype=float), (prepared.R_ned_body.shape[0], 3))
+        mu = _per_vehicle(mu_ned, prepared.R_ned_body.shape[0])
         d_hat = None
         if self.observer is not None:
             if t_s is None:
