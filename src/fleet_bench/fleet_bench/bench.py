@@ -967,7 +967,10 @@ class BenchRun:
         if not fleet:
             return
         self.details['fleet50'] = fleet
-        if 'clock' in fleet and fleet['sim_reached_end']:
+        # Unrecorded, the mission is stopped once /clock reaches its end: that can come before the
+        # simulator logs the last step answered (its 'end time' line), so the probe's clock counts too.
+        clock_reached_end = 'clock' in fleet and fleet['clock']['sim_span_s'] >= self.cfg['fleet_s'] - 0.1 - 1e-9
+        if 'clock' in fleet and (fleet['sim_reached_end'] or clock_reached_end):
             self.res['lockstep_rtf_50'] = fleet['clock']['rtf']
         if fleet['exit_code'] != 0 or 'clock' not in fleet:
             self.errors['fleet50'] = f'mission exit {fleet["exit_code"]} ({fleet.get("exit_reason")})' + \
