@@ -170,8 +170,8 @@ def test_realtime_update_waits_its_delay_and_computes_the_same_mu(procs, ros_in_
         sent = time.monotonic()
         fleet.publish(k)
         t_ns = k * DT_NS
-        assert spin_until(fleet.executor, lambda: all((v, t_ns) in received for v in NAMES), 10,
-                          watch=[proc]), proc.log_tail()
+        assert spin_until(fleet.executor, lambda: all((v, t_ns) in received and t_ns in fleet.mu[v] for v in NAMES),
+                          10, watch=[proc]), proc.log_tail()
         waits.append(min(received[(v, t_ns)] for v in NAMES) - sent)
     assert min(waits) >= delay_s, waits
     # What is computed is the lockstep supervisor's: the core's mu for those states.
