@@ -252,8 +252,10 @@ class Monitor:
 _TRIP_BYTES = src.STRICT_TRIP_KEY.encode()
 
 
-class Interrupted(Exception):
-    """SIGINT or SIGTERM arrived while the mission ran."""
+class Interrupted(BaseException):
+    """SIGINT or SIGTERM arrived while the mission ran. A BaseException, like KeyboardInterrupt:
+    the handler raises it wherever the main thread is, and an ``except Exception`` there (a
+    malformed status, say) must not swallow it (a test saw a SIGTERM ignored and exit 0 that way)."""
 
 
 class MissionFailed(RuntimeError):
