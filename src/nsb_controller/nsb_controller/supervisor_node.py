@@ -168,7 +168,7 @@ class NsbSupervisorNode(Node):
         # Wall-clock waits must fire even while sim time stands still (lockstep).
         self.create_timer(0.02, self._on_wall_timer, clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.delay_timer = None        # real time: fires realtime_update_delay_s after a step is in
-        if self.update_delay_s > 0:
+        if self.realtime and self.update_delay_s > 0:
             self._update_delay_timer()
         state_sources = values['expected_publishers.state']
         self.sources = src.SourceWatch({
@@ -220,7 +220,7 @@ class NsbSupervisorNode(Node):
         self.lockstep_wait_s = values['lockstep_wait_s']
         if values['realtime_update_delay_s'] != self.update_delay_s:
             self.update_delay_s = values['realtime_update_delay_s']
-            if self.update_delay_s > 0:
+            if self.realtime and self.update_delay_s > 0:
                 self._update_delay_timer()
 
     # ---------------------------------------------------------------- inputs
@@ -317,7 +317,7 @@ class NsbSupervisorNode(Node):
     def _update_held(self, t_ns: int) -> bool:
         """Real time: the controllers answer each state with the latest mu, so the update of a step
         that is in waits realtime_update_delay_s, and they answer first on a shared machine."""
-        if not self.realtime or self.update_delay_s <= 0 or self.delay_timer is None:
+        if self.delay_timer is None or self.update_delay_s <= 0:     # lockstep, or no delay
             return False
         now = time.monotonic()
         if self.held_ns != t_ns:
