@@ -31,7 +31,7 @@ from pathlib import Path
 from typing import Optional
 
 from fleet_scenario import scenario as scn
-from .mission import Interrupted, MissionFailed, MissionRun, Progress
+from .mission import Interrupted, MissionFailed, MissionRun, Progress, StopRequest
 from .processes import NETWORK_MODES, describe_exit, network_environment
 
 EXIT_OK, EXIT_FAILED, EXIT_INVALID, EXIT_INTERRUPTED = 0, 1, 2, 130
@@ -140,22 +140,19 @@ def _mission_timeline(bag: Optional[Path], from_clock: dict) -> dict:
 def _fly(scenario: scn.Scenario, out: Path, record: bool, quiet: bool, foxglove_port: Optional[int] = None,
          network: str = 'local'):
     """Run the mission with SIGINT/SIGTERM turned into a clean stop; (exit code, outcome)."""
-    interrupted = {'signal': None}
-
-    def on_signal(signum, _frame):
-        interrupted['signal'] = signum
-        raise Interrupted()
-
-    old_handlers = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
+    stop_request = StopRequest()
+    old_handlers = {s: signal.signal(s, lambda signum, _frame: stop_request.request(signum))
+                    for s in (signal.SIGINT, signal.SIGTERM)}
     progress = Progress(sys.stderr.isatty() and not quiet)
     exit_code, exit_reason, failed = EXIT_OK, 'unknown', None
     mission = None
     try:
-        mission = MissionRun(scenario, out, record, scenario.data['seed'], progress, foxglove_port, network)
+        mission = MissionRun(scenario, out, record, scenario.data['seed'], progress, foxglove_port, network,
+                             stop_request)
         mission.start()
         exit_reason = mission.follow()
     except Interrupted:
-        exit_reason = f'interrupted by {signal.Signals(interrupted["signal"]).name}'
+        exit_reason = f'interrupted by {signal.Signals(stop_request.signal).name}'
         exit_code = EXIT_INTERRUPTED
     except MissionFailed as err:
         exit_code, failed = EXIT_FAILED, err.failed

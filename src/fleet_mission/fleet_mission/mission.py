@@ -258,6 +258,23 @@ class Interrupted(BaseException):
     malformed status, say) must not swallow it (a test saw a SIGTERM ignored and exit 0 that way)."""
 
 
+class StopRequest:
+    """The signal that asked the mission to stop. ``request`` (the caller's signal handler) raises
+    ``Interrupted`` at once; the mission's loops also ``check`` it, because Python drops an exception
+    raised inside a finalizer (a CI run lost a SIGTERM in rclpy's ``Future.__del__`` and exited 0)."""
+
+    def __init__(self):
+        self.signal: Optional[int] = None
+
+    def request(self, signum: int) -> None:
+        self.signal = signum
+        raise Interrupted()
+
+    def check(self) -> None:
+        if self.signal is not None:
+            raise Interrupted()
+
+
 class MissionFailed(RuntimeError):
     """A node died or the mission could not go on; ``failed`` is the process, if one died."""
 
@@ -296,8 +313,10 @@ class MissionRun:
     """
 
     def __init__(self, scenario: scn.Scenario, out: Path, record: bool, seed: int, progress: Progress,
-                 foxglove_port: Optional[int] = None, network: str = 'local'):
+                 foxglove_port: Optional[int] = None, network: str = 'local',
+                 stop_request: Optional[StopRequest] = None):
         self.scenario = scenario
+        self.stop_request = stop_request or StopRequest()
         self.foxglove_port = foxglove_port
         self.out = out
         self.record = record
@@ -427,6 +446,7 @@ class MissionRun:
             self.monitor.spin(0.1)
 
     def _check_processes(self, recorder_may_exit: bool = False) -> None:
+        self.stop_request.check()
         for proc in self.group.processes:
             code = proc.poll()
             if code is None or (recorder_may_exit and proc is self._recorder() and code == 0):
