@@ -27,7 +27,7 @@ from fleet_comms import frames as comms_frames
 from fleet_comms.parameters import LINK_PARAMETERS
 from fleet_scenario import formation
 from hand_position_ctrl.parameters import CONTROLLER_PARAMETERS
-from nsb_controller.parameters import SUPERVISOR_PARAMETERS, TOPSIDE_PARAMETERS
+from nsb_controller.parameters import SUPERVISOR_LOOP_PARAMETERS, SUPERVISOR_PARAMETERS, TOPSIDE_PARAMETERS
 
 REQUIRED = object()
 #: A field left out is computed from other fields when the scenario is validated (its meaning says how).
@@ -865,7 +865,9 @@ def controller_parameters(scenario: Scenario) -> Dict[str, Any]:
 def topside_parameters(scenario: Scenario) -> Dict[str, Any]:
     """The topside supervisor's: the supervisor's, and how it plans over the link."""
     comms, sim = scenario.data['comms'], scenario.data['simulation']
-    return {**supervisor_parameters(scenario), 'planner': comms['planner'], 'plan_horizon_s': comms['plan_horizon_s'],
+    mission = {name: value for name, value in supervisor_parameters(scenario).items()
+               if name not in SUPERVISOR_LOOP_PARAMETERS}
+    return {**mission, 'planner': comms['planner'], 'plan_horizon_s': comms['plan_horizon_s'],
             'stale_after_s': comms['stale_after_s'], 'state_rate_hz': sim['state_rate_hz']}
 
 

@@ -335,3 +335,23 @@ def test_every_comms_field_lands_on_the_link_or_the_topside():
     for field, targets in COMMS_MAPPING.items():
         for node, name, expected in targets:
             assert same(parameters[node][name], expected), (field, node, name, parameters[node][name])
+
+
+def test_the_topside_and_link_get_only_parameters_they_declare_and_within_their_specs():
+    """The topside supervisor plans on the link's requests: none of nsb_supervisor's loop parameters
+    (rates, waits, time mode) is written for it, nor declared by it, where they would be ignored."""
+    from fleet_comms.parameters import LINK_PARAMETERS
+    from fleet_common.parameter_spec import check
+    from nsb_controller.parameters import SUPERVISOR_LOOP_PARAMETERS, TOPSIDE_PARAMETERS, path_parameter_specs
+    data = yaml.safe_load((REPO / 'config' / 'scenarios' / 'paper_spiral.yaml').read_text())
+    data['vehicles']['model'] = str(VEHICLES / 'lauv_nominal.yaml')
+    data['comms'] = ACOUSTIC
+    scenario = scn.validate(data)
+    for parameters, specs in ((scn.topside_parameters(scenario), TOPSIDE_PARAMETERS + path_parameter_specs('spiral')),
+                              (scn.link_parameters(scenario), LINK_PARAMETERS)):
+        by_name = {spec.name: spec for spec in specs}
+        assert set(parameters) <= set(by_name), set(parameters) - set(by_name)
+        for name, value in parameters.items():
+            check(by_name[name], value)
+    assert not set(SUPERVISOR_LOOP_PARAMETERS) & {spec.name for spec in TOPSIDE_PARAMETERS}
+    assert not set(SUPERVISOR_LOOP_PARAMETERS) & set(scn.topside_parameters(scenario))

@@ -93,9 +93,16 @@ SUPERVISOR_PARAMETERS: List[ParameterSpec] = [
 ]
 
 
-#: The topside supervisor (nsb_topside_supervisor, over the acoustic link) declares SUPERVISOR_PARAMETERS
-#: and these (nsb_controller.predictive).
-TOPSIDE_PARAMETERS: List[ParameterSpec] = [
+#: nsb_supervisor's loop over the per-step odometry (rates, waits, input checks, markers): the topside
+#: supervisor plans on the link's requests instead and does not have these.
+SUPERVISOR_LOOP_PARAMETERS = ('rate_hz', 'state_timeout_s', 'lockstep_wait_s', 'time_mode',
+                              'realtime_update_delay_s', 'markers_rate_hz', 'expected_publishers.state',
+                              'source_check_period_s')
+
+#: The topside supervisor (nsb_topside_supervisor, over the acoustic link): the supervisor's mission, gains
+#: and end, and how it plans (nsb_controller.predictive).
+TOPSIDE_PARAMETERS: List[ParameterSpec] = [spec for spec in SUPERVISOR_PARAMETERS
+                                           if spec.name not in SUPERVISOR_LOOP_PARAMETERS] + [
     _start_up('planner', 'predictive', "'predictive' (reports rolled forward, the NSB run ahead into plans of mu) "
               "or 'naive' (the last reports as they are, one update per TDMA cycle, its mu held)",
               choices=('predictive', 'naive')),

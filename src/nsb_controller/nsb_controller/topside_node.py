@@ -35,7 +35,7 @@ from fleet_comms import frames
 from fleet_msgs.msg import FleetStatus, HandAccelPlan, ObstacleTrackArray, PlanRequest, StateReport
 
 from .nsb import NsbSupervisor
-from .parameters import SUPERVISOR_PARAMETERS, TOPSIDE_PARAMETERS, mission_config_from_parameters, \
+from .parameters import TOPSIDE_PARAMETERS, mission_config_from_parameters, \
     path_parameter_specs
 from .predictive import HandPlanner, HandReport, PlanSet
 from .status import fleet_status, path_message
@@ -46,10 +46,10 @@ class NsbTopsideSupervisorNode(Node):
 
     def __init__(self, **node_kwargs):
         super().__init__('nsb_topside_supervisor', **node_kwargs)
-        declare(self, SUPERVISOR_PARAMETERS + TOPSIDE_PARAMETERS)
+        declare(self, TOPSIDE_PARAMETERS)
         self.path_specs = path_parameter_specs(self.get_parameter('path.type').value)
         declare(self, self.path_specs)
-        names = [s.name for s in SUPERVISOR_PARAMETERS + TOPSIDE_PARAMETERS + self.path_specs]
+        names = [s.name for s in TOPSIDE_PARAMETERS + self.path_specs]
         values = {name: self.get_parameter(name).value for name in dict.fromkeys(names)}
         self.names, config = mission_config_from_parameters(values)
         self.n, self.h = len(self.names), values['hand_length_m']
