@@ -12,6 +12,9 @@ figures with PASS/MISS; nothing is asserted. Phases (default order):
   roundtrip_events  the same with rclpy's EventsExecutor (what the nodes spin on), for comparison
   roundtrip_paced   the EventsExecutor ping/echo at the state rate (10 Hz): the floor under
              realtime_latency (both processes idle between pings, as in real-time mode)
+  floor      lockstep_floor_rtf[n]: the mission's graph in one process with nodes that only pass
+             pre-serialized messages on (bench_tools.lockstep_floor), for 3 and 200 vehicles: what the
+             single layout would reach if the nodes computed nothing
   lockstep   lockstep_rtf: the paper mission through ``fleet_mission run`` (recorded; metrics.json)
   live_view  live_view_rtf_cost: the same with and without the Foxglove server (--foxglove, no client)
   probe      the same mission without the recorder, watched by a passive probe: RTF and the
@@ -56,12 +59,14 @@ from fleet_mission.processes import ProcessGroup, find_executable, reserve_domai
 NS = (3, 10, 30, 50, 100, 200)
 #: The fleets the second growth exponent is fitted over: where the per-vehicle work dominates.
 NS_TAIL = (50, 100, 200)
-PHASES = ('micro', 'core', 'roundtrip', 'roundtrip_events', 'roundtrip_paced', 'lockstep', 'lockstep_single',
+PHASES = ('micro', 'core', 'roundtrip', 'roundtrip_events', 'roundtrip_paced', 'floor', 'lockstep', 'lockstep_single',
           'live_view', 'determinism', 'probe', 'fleet50', 'fleet50_recorded', 'fleet200', 'realtime',
           'realtime_grouped', 'realtime_single', 'campaign')
 #: The layouts the real-time latency is measured in (phase name suffix -> mission.process_layout).
 REALTIME_LAYOUTS = {'': 'per_node', '_grouped': 'grouped', '_single': 'single'}
 
+#: The fleets the messaging floor is measured for, and its steps per fleet size (full, quick).
+FLOOR_STEPS = {3: (4000, 1000), 200: (100, 30)}
 FULL = dict(roundtrips=2000, roundtrip_warmup=200, paced_roundtrips=300, paper_s=400.0, probe_s=400.0, core_s=400.0,
             nsb_steps=300, sim_repeats=150, fleet_n=50, fleet_s=60.0, fleet_rec_s=30.0, fleet200_s=10.0,
             realtime_s=60.0, campaign_s=400.0)
@@ -246,6 +251,30 @@ def run_roundtrip(cfg, work: Path, executor: str = 'single', period_s: float = 0
     return {'median_ms': float(np.median(rtt_ms)), 'p99_ms': _pct(rtt_ms, 99), 'p90_ms': _pct(rtt_ms, 90),
             'min_ms': float(rtt_ms.min()), 'mean_ms': float(rtt_ms.mean()), 'count': int(rtt_ms.size),
             'lost': data['lost'], 'ping_cpu_ms_per_roundtrip': 1e3 * data['ping_cpu_s'] / max(1, rtt_ms.size)}
+
+
+def run_floor(quick: bool, work: Path) -> Dict[int, dict]:
+    """bench_tools.lockstep_floor for each fleet size of FLOOR_STEPS, each in its own process and domain."""
+    results = {}
+    for vehicles, (full_steps, quick_steps) in FLOOR_STEPS.items():
+        out_file = work / 'floor' / f'floor_{vehicles}.json'
+        out_file.parent.mkdir(parents=True, exist_ok=True)
+        if out_file.exists():
+            out_file.unlink()
+        steps = quick_steps if quick else full_steps
+        with reserve_domain_id() as reservation:
+            with ProcessGroup(work / 'floor', ros_environment(reservation.domain_id)) as group:
+                floor = group.start(f'floor_{vehicles}', [
+                    sys.executable, '-m', 'fleet_bench.bench_tools.lockstep_floor', '--vehicles', str(vehicles),
+                    '--steps', str(steps), '--warmup', str(max(10, steps // 20)), '--out', str(out_file)])
+                try:
+                    floor.popen.wait(120.0 + steps * 1.0)
+                except subprocess.TimeoutExpired:
+                    pass
+        if not out_file.is_file():
+            raise RuntimeError(f'lockstep_floor produced no result; see {floor.log_path}:\n{floor.log_tail()}')
+        results[vehicles] = json.loads(out_file.read_text())
+    return results
 
 
 def _sim_command_latency(sim_log: Path) -> Optional[dict]:
@@ -555,6 +584,10 @@ def build_table(res: dict) -> List[str]:
     if res.get('details', {}).get('graph_overhead_ratio_vs_events_roundtrip'):
         row('  (vs EventsExecutor round trip)', res['details']['graph_overhead_ratio_vs_events_roundtrip'], '')
     row('core_rtf', res.get('core_rtf'), 'x')
+    for n, floor in (res.get('details', {}).get('floor') or {}).items():
+        row(f'lockstep_floor_rtf[{n}]', floor['rtf'], 'x')
+        lines[-1] += (f"{floor['cpu_ms_per_step']:.2f} ms CPU/step, {floor['published_per_step']:.0f} published "
+                      f"+ {floor['taken_per_step']:.0f} taken")
     det = res.get('details', {}).get('determinism')
     if det:
         lines.append(
@@ -629,10 +662,26 @@ def _where_the_time_goes(d: dict) -> List[str]:
         lines.append(f'  core loop per 0.1 s step: NSB {ps["nsb"]:.0f} us, '
                      f'hand controller {ps["hand_controller"]:.0f} us, '
                      f'physics {ps["physics"]:.0f} us, glue {ps["glue"]:.0f} us')
+    lines += _single_step_split(d)
     if 'micro' in d and 'hand_command_us_n1' in d['micro']:
         lines.append('  hand controller command (1 vehicle, as a node calls it): '
                      f'{d["micro"]["hand_command_us_n1"]:.0f} us')
     return lines
+
+
+def _single_step_split(d: dict) -> List[str]:
+    """The single layout's CPU per step against the messaging floor and the core loop's computation."""
+    floor = (d.get('floor') or {}).get(3)
+    cpu = ((d.get('lockstep_single') or {}).get('cpu') or {}).get('cpu_ms_per_step')
+    core = d.get('core')
+    if not (floor and cpu and core):
+        return []
+    step_ms, compute_ms = sum(cpu.values()), 1e-3 * sum(core['per_step_us'].values())
+    rest_ms = step_ms - floor['cpu_ms_per_step'] - compute_ms
+    return [f'  lockstep_single CPU per step {step_ms:.2f} ms = messaging floor {floor["cpu_ms_per_step"]:.2f} + '
+            f'core computation {compute_ms:.2f} + the rest {rest_ms:.2f} (encode, decode, checks, diagnostics, '
+            'the bag); the floor and the computation alone would give RTF '
+            f'{100.0 / (floor["cpu_ms_per_step"] + compute_ms):.0f}']
 
 
 def _mission_lines(name: str, mission: dict, core: dict) -> List[str]:
@@ -714,6 +763,12 @@ NOTES = {
                       'wrench_cmd): RTF from /clock, and per step the hops odom(t)->mu(t) (supervisor), '
                       'mu(t)->wrench(t) (controller), wrench(t)->odom(t+0.1) (simulator), all as received by the '
                       'probe.',
+    'lockstep_floor_rtf': 'details.floor: bench_tools.lockstep_floor, the lockstep graph of n vehicles (the topics, '
+                          'types, QoS, raw publish and take of the single layout, the recorder\'s readers on every '
+                          'stream and its progress) in one process on the nodes\' executor, each node only passing '
+                          'pre-serialized default messages on: 0.1 s / wall time per step. The single layout\'s '
+                          'step costs at least this floor plus what the nodes compute (core loop), encode, decode '
+                          'and write.',
     'core_rtf': 'the paper mission in one process, no ROS (fleet_mission.closed_loop.ClosedLoop): what every node '
                 'computes, through the same functions, in lockstep order; the controllers one vehicle at a time, '
                 'as the nodes do (a batched solve differs in the last bits). Final formation/path error are the '
@@ -823,9 +878,9 @@ class BenchRun:
         return value
 
     def run(self) -> int:
-        for step in (self.micro, self.core, self.roundtrips, self.lockstep, self.lockstep_single, self.live_view,
-                     self.determinism, self.probe, self.fleet50, self.fleet50_recorded, self.fleet200, self.realtime,
-                     self.realtime_layouts, self.campaign):
+        for step in (self.micro, self.core, self.roundtrips, self.floor, self.lockstep, self.lockstep_single,
+                     self.live_view, self.determinism, self.probe, self.fleet50, self.fleet50_recorded, self.fleet200,
+                     self.realtime, self.realtime_layouts, self.campaign):
             step()
         return self.finish()
 
@@ -868,6 +923,12 @@ class BenchRun:
             self.details['roundtrip'] = rt
             self.res['bare_roundtrip_ms'] = rt['median_ms']
             self.res['bare_roundtrip_ms_p99'] = rt['p99_ms']
+
+    def floor(self):
+        floor = self.phase('floor', lambda: run_floor(self.args.quick, self.work))
+        if floor:
+            self.details['floor'] = floor
+            self.res['lockstep_floor_rtf'] = {n: result['rtf'] for n, result in floor.items()}
 
     def lockstep(self):
         cfg, res = self.cfg, self.res
