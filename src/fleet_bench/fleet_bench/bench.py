@@ -584,10 +584,7 @@ def build_table(res: dict) -> List[str]:
     if res.get('details', {}).get('graph_overhead_ratio_vs_events_roundtrip'):
         row('  (vs EventsExecutor round trip)', res['details']['graph_overhead_ratio_vs_events_roundtrip'], '')
     row('core_rtf', res.get('core_rtf'), 'x')
-    for n, floor in (res.get('details', {}).get('floor') or {}).items():
-        row(f'lockstep_floor_rtf[{n}]', floor['rtf'], 'x')
-        lines[-1] += (f"{floor['cpu_ms_per_step']:.2f} ms CPU/step, {floor['published_per_step']:.0f} published "
-                      f"+ {floor['taken_per_step']:.0f} taken")
+    _floor_rows(res, row, lines)
     det = res.get('details', {}).get('determinism')
     if det:
         lines.append(
@@ -614,6 +611,14 @@ def build_table(res: dict) -> List[str]:
     lines += _where_the_time_goes(res.get('details', {}))
     lines += _warnings(res)
     return lines
+
+
+def _floor_rows(res: dict, row, lines: List[str]) -> None:
+    """The messaging floor per fleet size, with its CPU and deliveries per step (build_table's rows)."""
+    for n, floor in (res.get('details', {}).get('floor') or {}).items():
+        row(f'lockstep_floor_rtf[{n}]', floor['rtf'], 'x')
+        lines[-1] += (f"{floor['cpu_ms_per_step']:.2f} ms CPU/step, {floor['published_per_step']:.0f} published "
+                      f"+ {floor['taken_per_step']:.0f} taken")
 
 
 def _scaling_rows(res: dict, row, lines: List[str]) -> None:

@@ -53,136 +53,137 @@ def _payloads(classes: Dict[str, type], vehicles: int) -> Dict[str, bytes]:
     return data
 
 
-class Counter:
-    """Publications and takes of the whole graph (the figure per step is their sum over steps)."""
+class Graph:
+    """What every floor node shares: the message classes, one payload per type, the counts of
+    publications and takes (the figures per step are their sums over the measured steps)."""
 
-    def __init__(self):
+    def __init__(self, vehicles: List[str]):
+        self.vehicles = vehicles
+        self.classes = _message_classes()
+        self.payload = _payloads(self.classes, len(vehicles))
         self.published = 0
         self.taken = 0
 
+    def publish(self, publisher, kind: str) -> None:
+        publisher.publish(self.payload[kind])
+        self.published += 1
 
-def _publish(publisher, payload: bytes, counter: Counter) -> None:
-    publisher.publish(payload)
-    counter.published += 1
+    def taker(self, then=None):
+        """A raw subscription callback that counts the take, then calls ``then()`` if given."""
+        def take(_data):
+            self.taken += 1
+            if then is not None:
+                then()
+        return take
+
+    def every(self, count: int, then):
+        """A callback that calls ``then()`` at every ``count``-th call (one step of n vehicles)."""
+        seen = {'count': 0}
+
+        def tick():
+            seen['count'] += 1
+            if seen['count'] == count:
+                seen['count'] = 0
+                then()
+        return tick
 
 
-def _build(vehicles: List[str], counter: Counter, on_step_done):
+def _build(graph: Graph, on_step_done):
     """(nodes, start): the five kinds of node, wired as the mission's; start() publishes step 0."""
-    from fleet_common.qos import (COMMAND_PUB_QOS, COMMAND_QOS, PROGRESS_QOS, PUBLISHER_DEPTH, STATE_PUB_QOS,
-                                  STATE_QOS, STATUS_PUB_QOS, TF_QOS)
+    sim, publish_step = _simulator(graph, on_step_done)
+    controllers = [_controller(graph, name) for name in graph.vehicles]
+    return [sim, _supervisor(graph), *controllers, _recorder(graph)], publish_step
+
+
+def _simulator(graph: Graph, on_step_done):
+    """(node, publish_step): the states of a step out; the next step once every wrench is in."""
+    from fleet_common.qos import COMMAND_QOS, PROGRESS_QOS, STATE_PUB_QOS, TF_QOS
     from rclpy.node import Node
     from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
-    classes = _message_classes()
-    payload = _payloads(classes, len(vehicles))
-    n = len(vehicles)
-
-    sim = Node('fleet_sim')
+    node, kinds = Node('fleet_sim'), graph.classes
     clock_qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
                            durability=DurabilityPolicy.TRANSIENT_LOCAL)        # as the simulator's
-    sim_pubs = [(sim.create_publisher(classes['Clock'], '/clock', clock_qos), payload['Clock']),
-                (sim.create_publisher(classes['TFMessage'], '/tf', TF_QOS), payload['TFMessage'])]
-    for name in vehicles:
+    publishers = [(node.create_publisher(kinds['Clock'], '/clock', clock_qos), 'Clock'),
+                  (node.create_publisher(kinds['TFMessage'], '/tf', TF_QOS), 'TFMessage')]
+    for name in graph.vehicles:
         for suffix, kind in VEHICLE_STREAMS[:3]:
-            sim_pubs.append((sim.create_publisher(classes[kind], f'/{name}/{suffix}', STATE_PUB_QOS), payload[kind]))
-    wrenches = {'count': 0}
+            publishers.append((node.create_publisher(kinds[kind], f'/{name}/{suffix}', STATE_PUB_QOS), kind))
 
     def publish_step():
-        for publisher, data in sim_pubs:
-            _publish(publisher, data, counter)
+        for publisher, kind in publishers:
+            graph.publish(publisher, kind)
 
-    def on_wrench(_data):
-        counter.taken += 1
-        wrenches['count'] += 1
-        if wrenches['count'] == n:
-            wrenches['count'] = 0
-            if on_step_done():
-                publish_step()
-
-    for name in vehicles:
-        sim.create_subscription(classes['WrenchStamped'], f'/{name}/wrench_cmd', on_wrench, COMMAND_QOS, raw=True)
-    sim.create_subscription(classes['Clock'], '/fleet_recorder/progress', _taker(counter), PROGRESS_QOS, raw=True)
-
-    supervisor = Node('nsb_supervisor')
-    mu_pubs = [supervisor.create_publisher(classes['AccelStamped'], f'/{name}/hand_accel_cmd', COMMAND_PUB_QOS)
-               for name in vehicles]
-    status_pub = supervisor.create_publisher(classes['FleetStatus'], '/fleet/status', STATUS_PUB_QOS)
-    markers_pub = supervisor.create_publisher(classes['MarkerArray'], '/fleet/markers', PUBLISHER_DEPTH)
-    odoms = {'count': 0, 'steps': 0}
-
-    def on_supervisor_odom(_data):
-        counter.taken += 1
-        odoms['count'] += 1
-        if odoms['count'] == n:
-            odoms['count'] = 0
-            for publisher in mu_pubs:
-                _publish(publisher, payload['AccelStamped'], counter)
-            _publish(status_pub, payload['FleetStatus'], counter)
-            odoms['steps'] += 1
-            if odoms['steps'] % 2 == 0:
-                _publish(markers_pub, payload['MarkerArray'], counter)
-
-    for name in vehicles:
-        supervisor.create_subscription(classes['Odometry'], f'/{name}/odom', on_supervisor_odom, STATE_QOS, raw=True)
-        supervisor.create_subscription(classes['TwistStamped'], f'/{name}/water_velocity', _taker(counter),
-                                       STATE_QOS, raw=True)
-
-    controller_qos = (STATE_QOS, COMMAND_QOS, COMMAND_PUB_QOS, STATE_PUB_QOS)
-    controllers = [_controller(name, classes, payload, counter, controller_qos) for name in vehicles]
-    recorder = _recorder(vehicles, classes, payload, counter, (STATE_QOS, TF_QOS, PROGRESS_QOS))
-    return [sim, supervisor, *controllers, recorder], publish_step
+    step_done = graph.every(len(graph.vehicles), lambda: on_step_done() and publish_step())
+    for name in graph.vehicles:
+        node.create_subscription(kinds['WrenchStamped'], f'/{name}/wrench_cmd', graph.taker(step_done),
+                                 COMMAND_QOS, raw=True)
+    node.create_subscription(kinds['Clock'], '/fleet_recorder/progress', graph.taker(), PROGRESS_QOS, raw=True)
+    return node, publish_step
 
 
-def _taker(counter: Counter):
-    def take(_data):
-        counter.taken += 1
-    return take
-
-
-def _controller(name: str, classes, payload, counter: Counter, qos):
-    """Answers a step once its odom and its mu are both in (in either order)."""
+def _supervisor(graph: Graph):
+    """With every vehicle's odom of a step in: each mu, the status, the markers every other step."""
+    from fleet_common.qos import COMMAND_PUB_QOS, PUBLISHER_DEPTH, STATE_QOS, STATUS_PUB_QOS
     from rclpy.node import Node
-    state_qos, command_qos, command_pub_qos, state_pub_qos = qos
-    node = Node('hand_position_controller', namespace=f'/{name}')
-    wrench_pub = node.create_publisher(classes['WrenchStamped'], 'wrench_cmd', command_pub_qos)
-    hand_pub = node.create_publisher(classes['HandState'], 'hand_state', state_pub_qos)
-    seen = {'odom': 0, 'mu': 0}
+    node, kinds = Node('nsb_supervisor'), graph.classes
+    mu_pubs = [node.create_publisher(kinds['AccelStamped'], f'/{name}/hand_accel_cmd', COMMAND_PUB_QOS)
+               for name in graph.vehicles]
+    status_pub = node.create_publisher(kinds['FleetStatus'], '/fleet/status', STATUS_PUB_QOS)
+    markers_pub = node.create_publisher(kinds['MarkerArray'], '/fleet/markers', PUBLISHER_DEPTH)
+    steps = {'count': 0}
 
-    def on(kind):
-        def callback(_data):
-            counter.taken += 1
-            seen[kind] += 1
-            if seen['odom'] == seen['mu']:
-                _publish(wrench_pub, payload['WrenchStamped'], counter)
-                _publish(hand_pub, payload['HandState'], counter)
-        return callback
+    def update():
+        for publisher in mu_pubs:
+            graph.publish(publisher, 'AccelStamped')
+        graph.publish(status_pub, 'FleetStatus')
+        steps['count'] += 1
+        if steps['count'] % 2 == 0:
+            graph.publish(markers_pub, 'MarkerArray')
 
-    node.create_subscription(classes['Odometry'], 'odom', on('odom'), state_qos, raw=True)
-    node.create_subscription(classes['TwistStamped'], 'water_velocity', _taker(counter), state_qos, raw=True)
-    node.create_subscription(classes['AccelStamped'], 'hand_accel_cmd', on('mu'), command_qos, raw=True)
+    on_odom = graph.taker(graph.every(len(graph.vehicles), update))
+    for name in graph.vehicles:
+        node.create_subscription(kinds['Odometry'], f'/{name}/odom', on_odom, STATE_QOS, raw=True)
+        node.create_subscription(kinds['TwistStamped'], f'/{name}/water_velocity', graph.taker(), STATE_QOS,
+                                 raw=True)
     return node
 
 
-def _recorder(vehicles: List[str], classes, payload, counter: Counter, qos):
-    """Takes every stream; says a step is complete once it holds each vehicle's hand_state of it."""
+def _controller(graph: Graph, name: str):
+    """Answers a step once its odom and its mu are both in (in either order)."""
+    from fleet_common.qos import COMMAND_PUB_QOS, COMMAND_QOS, STATE_PUB_QOS, STATE_QOS
     from rclpy.node import Node
-    state_qos, tf_qos, progress_qos = qos
-    node = Node('fleet_recorder')
-    progress_pub = node.create_publisher(classes['Clock'], '/fleet_recorder/progress', progress_qos)
-    hands = {'count': 0}
+    node, kinds = Node('hand_position_controller', namespace=f'/{name}'), graph.classes
+    wrench_pub = node.create_publisher(kinds['WrenchStamped'], 'wrench_cmd', COMMAND_PUB_QOS)
+    hand_pub = node.create_publisher(kinds['HandState'], 'hand_state', STATE_PUB_QOS)
+    seen = {'odom': 0, 'mu': 0}
 
-    def on_hand_state(_data):
-        counter.taken += 1
-        hands['count'] += 1
-        if hands['count'] == len(vehicles):
-            hands['count'] = 0
-            _publish(progress_pub, payload['Clock'], counter)
+    def on(kind):
+        def arrived():
+            seen[kind] += 1
+            if seen['odom'] == seen['mu']:
+                graph.publish(wrench_pub, 'WrenchStamped')
+                graph.publish(hand_pub, 'HandState')
+        return graph.taker(arrived)
 
-    topics = [('/clock', 'Clock', state_qos), ('/tf', 'TFMessage', tf_qos), ('/fleet/status', 'FleetStatus', state_qos),
-              ('/fleet/markers', 'MarkerArray', state_qos)]
-    topics += [(f'/{name}/{suffix}', kind, state_qos) for name in vehicles for suffix, kind in VEHICLE_STREAMS]
+    node.create_subscription(kinds['Odometry'], 'odom', on('odom'), STATE_QOS, raw=True)
+    node.create_subscription(kinds['TwistStamped'], 'water_velocity', graph.taker(), STATE_QOS, raw=True)
+    node.create_subscription(kinds['AccelStamped'], 'hand_accel_cmd', on('mu'), COMMAND_QOS, raw=True)
+    return node
+
+
+def _recorder(graph: Graph):
+    """Takes every stream; says a step is complete once it holds each vehicle's hand_state of it."""
+    from fleet_common.qos import PROGRESS_QOS, STATE_QOS, TF_QOS
+    from rclpy.node import Node
+    node, kinds = Node('fleet_recorder'), graph.classes
+    progress_pub = node.create_publisher(kinds['Clock'], '/fleet_recorder/progress', PROGRESS_QOS)
+    step_complete = graph.taker(graph.every(len(graph.vehicles), lambda: graph.publish(progress_pub, 'Clock')))
+    topics = [('/clock', 'Clock', STATE_QOS), ('/tf', 'TFMessage', TF_QOS), ('/fleet/status', 'FleetStatus', STATE_QOS),
+              ('/fleet/markers', 'MarkerArray', STATE_QOS)]
+    topics += [(f'/{name}/{suffix}', kind, STATE_QOS) for name in graph.vehicles for suffix, kind in VEHICLE_STREAMS]
     for topic, kind, profile in topics:
-        callback = on_hand_state if topic.endswith('/hand_state') else _taker(counter)
-        node.create_subscription(classes[kind], topic, callback, profile, raw=True)
+        callback = step_complete if topic.endswith('/hand_state') else graph.taker()
+        node.create_subscription(kinds[kind], topic, callback, profile, raw=True)
     return node
 
 
@@ -211,18 +212,17 @@ def run(vehicle_count: int, steps: int, warmup: int) -> dict:
     import rclpy
     from fleet_common.spin import make_executor
     rclpy.init()
-    counter = Counter()
-    vehicles = [f'auv{i}' for i in range(vehicle_count)]
+    graph = Graph([f'auv{i}' for i in range(vehicle_count)])
     progress = {'step': 0, 'marks': {}}
 
     def on_step_done() -> bool:
         progress['step'] += 1
         if progress['step'] in (warmup, warmup + steps):
-            progress['marks'][progress['step']] = (time.perf_counter(), time.process_time(), counter.published,
-                                                   counter.taken)
+            progress['marks'][progress['step']] = (time.perf_counter(), time.process_time(), graph.published,
+                                                   graph.taken)
         return progress['step'] < warmup + steps
 
-    nodes, start = _build(vehicles, counter, on_step_done)
+    nodes, start = _build(graph, on_step_done)
     executor = make_executor()
     for node in nodes:
         executor.add_node(node)
