@@ -74,7 +74,7 @@ import struct
 import sys
 import time
 from pathlib import Path
-from typing import Dict, Iterable, List, Mapping, Optional, Sequence, Tuple, Union
+from typing import Callable, Dict, Iterable, List, Mapping, Optional, Sequence, Tuple, Union
 
 import rclpy
 from rclpy.clock import Clock, ClockType
@@ -523,10 +523,11 @@ def check_flush_support(writer: Writer) -> None:
 
 class _Topic:
     __slots__ = ('name', 'msgtype', 'cls', 'qos', 'subscription', 'connection', 'count', 'warned',
-                 'incompatible', 'errors', 'lost')
+                 'incompatible', 'errors', 'lost', 'offered')
 
-    def __init__(self, name: str, msgtype: str, cls, qos: QoSProfile):
+    def __init__(self, name: str, msgtype: str, cls, qos: QoSProfile, offered: Optional[List[QoSProfile]] = None):
         self.name, self.msgtype, self.cls, self.qos = name, msgtype, cls, qos
+        self.offered = offered     # the publishers' QoS profiles when we subscribed (None: not asked)
         self.subscription = None
         self.connection = None
         self.count = 0
@@ -534,6 +535,15 @@ class _Topic:
         self.incompatible = False  # a publisher offers a QoS our subscription cannot match
         self.errors = 0
         self.lost = 0              # messages DDS reports lost to this reader (message_lost event)
+
+
+def publishers_qos(seen: Optional[List[QoSProfile]], matched: int, ask: Callable[[], List[QoSProfile]]):
+    """The QoS profiles a topic's publishers offer, for the bag: those seen when subscribing while
+    as many publishers are matched as were seen, else ``ask()`` the graph now. Asking walks every
+    endpoint of the graph (about 1 ms a topic with 200 vehicles, at each topic's first message)."""
+    if seen and matched == len(seen):
+        return seen
+    return ask()
 
 
 def _checked_recorded(wanted: Mapping[str, Optional[str]], record_all: bool,
@@ -726,7 +736,8 @@ class BagRecorder(Node):
     def message_counts(self) -> Dict[str, int]:
         return {name: t.count for name, t in self._topics.items()}
 
-    def _subscribe(self, name: str, msgtype: str, qos: QoSProfile) -> bool:
+    def _subscribe(self, name: str, msgtype: str, qos: QoSProfile,
+                   offered: Optional[List[QoSProfile]] = None) -> bool:
         try:
             cls = message_class(msgtype)
         except (ImportError, AttributeError, ValueError) as err:
@@ -744,7 +755,7 @@ class BagRecorder(Node):
                 and msgtype not in STAMP_OFFSETS and msgtype not in SEQUENCE_STAMPED):
             self.get_logger().error(f'end topic {name}: {msgtype} has no stamp the recorder can '
                                     'read; the end cannot complete')
-        topic = _Topic(name, msgtype, cls, qos)
+        topic = _Topic(name, msgtype, cls, qos, offered)
         self._create_subscription(topic)
         self._topics[name] = topic
         self.get_logger().debug(f'subscribed to {name} [{msgtype}]')
@@ -778,7 +789,7 @@ class BagRecorder(Node):
             f'{topic.name}: publishers offer an incompatible QoS; re-subscribing '
             f'{qos.reliability.name.lower()}/{qos.durability.name.lower()}')
         self.destroy_subscription(topic.subscription)
-        topic.qos = qos
+        topic.qos, topic.offered = qos, None      # the bag's QoS: asked at the first message
         self._create_subscription(topic)
 
     def _fail(self, name: str, reason: str) -> None:
@@ -819,23 +830,25 @@ class BagRecorder(Node):
             if len(types) > 1:
                 self.get_logger().warning(f'{name} has several types {types}; recording {types[0]}')
             msgtype = types[0]
+            offered = None
             if name in LATCHED_TOPICS:
                 qos = qos_for_topic(name)
             else:
                 offered = [info.qos_profile for info in self.get_publishers_info_by_topic(name)]
                 qos = adapted_qos(offered)
-            self._subscribe(name, msgtype, qos)
+            self._subscribe(name, msgtype, qos, offered)
         self.check_ready()
 
     # -- writing ------------------------------------------------------------------------
 
     def _offered_qos(self, topic: _Topic) -> List[Qos]:
+        def ask():
+            return [info.qos_profile for info in self.get_publishers_info_by_topic(topic.name)]
         try:
-            offered = [to_bag_qos(info.qos_profile)
-                       for info in self.get_publishers_info_by_topic(topic.name)]
+            offered = publishers_qos(topic.offered, topic.subscription.get_publisher_count(), ask)
         except Exception:
             offered = []
-        return offered or [to_bag_qos(topic.qos)]
+        return [to_bag_qos(qos) for qos in offered] or [to_bag_qos(topic.qos)]
 
     def _add_connection(self, topic: _Topic) -> None:
         topic.connection = self._messages.add_connection(topic.name, topic.msgtype, self._typestore,

@@ -439,3 +439,21 @@ def test_progress_equals_the_minimum_recomputed_at_every_message():
                 expected = oldest if oldest is not None and (reported is None or oldest > reported) else None
                 assert got == expected
                 reported = expected if expected is not None else reported
+
+
+@pytest.mark.parametrize('seen,matched,asked', [
+    (['reliable'], 1, False),               # every publisher seen at subscription is matched: no graph walk
+    (['reliable', 'best_effort'], 2, False),
+    (['reliable'], 2, True),                # another publisher came: ask
+    (['reliable', 'best_effort'], 1, True),  # one is not matched (incompatible or gone): ask
+    ([], 1, True),                          # none seen when subscribing
+    (None, 1, True),                        # not asked when subscribing (latched topics, --topics)
+])
+def test_the_bag_takes_the_publishers_qos_seen_at_subscription_only_while_all_are_matched(seen, matched, asked):
+    calls = []
+
+    def ask():
+        calls.append(1)
+        return ['asked']
+    assert rec.publishers_qos(seen, matched, ask) == (['asked'] if asked else seen)
+    assert len(calls) == int(asked)
