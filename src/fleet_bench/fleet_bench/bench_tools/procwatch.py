@@ -12,7 +12,7 @@ import os
 import threading
 import time
 from pathlib import Path
-from typing import Callable, Dict, List, Optional
+from typing import Callable, Dict, List, Optional, Set
 
 CLK_TCK = os.sysconf('SC_CLK_TCK')
 
@@ -119,6 +119,8 @@ class TreeWatcher:
         self.triggers = dict(triggers or {})
         self.on_domain = on_domain
         self.labels: Dict[int, str] = {}
+        self.root_argv: Optional[List[str]] = None
+        self.forked: Set[int] = set()          # children not exec'd yet when last looked at
         self.last_cpu: Dict[int, float] = {}
         self.snapshots: Dict[str, dict] = {}
         self.domain_id: Optional[int] = None
@@ -134,12 +136,21 @@ class TreeWatcher:
         self._thread.join(5.0)
 
     def _poll(self) -> None:
+        if self.root_argv is None:
+            self.root_argv = cmdline(self.root_pid) or []
         for pid in descendants(self.root_pid):
-            if pid not in self.labels:
+            # A child seen between fork and exec still has its parent's command line and
+            # environment (a grouped controller process was once named after fleet_mission):
+            # look again until it runs a program of its own.
+            if pid not in self.labels or pid in self.forked:
                 argv = cmdline(pid)
                 if not argv:
                     continue
                 self.labels[pid] = label(argv)
+                if argv == self.root_argv:
+                    self.forked.add(pid)
+                    continue
+                self.forked.discard(pid)
                 if self.domain_id is None:
                     value = environ_value(pid, 'ROS_DOMAIN_ID')
                     if value is not None and value.isdigit():
