@@ -15,10 +15,13 @@
   <exec_depend>fleet_analysis</exec_depend>
   <exec_depend>hand_position_ctrl</exec_depend>
   <exec_depend>nsb_controller</exec_depend>
-  <!-- message types its probe processes publish and read -->
+  <!-- message types its probe processes and the messaging floor (lockstep_floor) publish and read -->
+  <exec_depend>fleet_msgs</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>nav_msgs</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
+  <exec_depend>tf2_msgs</exec_depend>
+  <exec_depend>visualization_msgs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <!-- From PyPI, pinned in tools/requirements-tools.txt (see fleet_mission's package.xml). -->
