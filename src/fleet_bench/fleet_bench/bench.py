@@ -50,7 +50,7 @@ from typing import Dict, List, Optional
 
 import numpy as np
 
-from .bench_tools import core_loop, procwatch
+from .bench_tools import core_loop, lockstep_floor, procwatch
 from .bench_tools.campaign_bench import run_campaign_bench
 from .bench_tools.determinism_check import run_determinism
 from .bench_tools import scenarios as bscn
@@ -268,7 +268,7 @@ def run_floor(quick: bool, work: Path) -> Dict[int, dict]:
                     sys.executable, '-m', 'fleet_bench.bench_tools.lockstep_floor', '--vehicles', str(vehicles),
                     '--steps', str(steps), '--warmup', str(max(10, steps // 20)), '--out', str(out_file)])
                 try:
-                    floor.popen.wait(120.0 + steps * 1.0)
+                    floor.popen.wait(60.0 + lockstep_floor.time_limit_s(vehicles, steps))   # + start-up
                 except subprocess.TimeoutExpired:
                     pass
         if not out_file.is_file():

@@ -187,6 +187,12 @@ def _recorder(graph: Graph):
     return node
 
 
+def time_limit_s(vehicles: int, steps: int) -> float:
+    """Wall time a run may take before it counts as hung: a minute for start-up and matching, then
+    2 ms per vehicle and step (about ten times the 0.14-0.27 ms measured on this 2-core VM)."""
+    return 60.0 + 0.002 * vehicles * steps
+
+
 def _wait_for_matches(nodes, executor, timeout_s: float = 60.0) -> None:
     """Every publisher matched by all its readers in the graph before the first step."""
     deadline = time.monotonic() + timeout_s
@@ -229,7 +235,7 @@ def run(vehicle_count: int, steps: int, warmup: int) -> dict:
     try:
         _wait_for_matches(nodes, executor)
         start()
-        deadline = time.monotonic() + 60.0 + steps * 1.0
+        deadline = time.monotonic() + time_limit_s(vehicle_count, warmup + steps)
         while progress['step'] < warmup + steps and time.monotonic() < deadline:
             executor.spin_once(timeout_sec=0.1)
     finally:
