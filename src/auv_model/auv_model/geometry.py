@@ -19,7 +19,7 @@ from typing import List
 
 import numpy as np
 
-from .lauv import euler_from_quat
+from .lauv import euler_from_quat, quat_multiply, rotation_matrices
 
 #: Rotation taking a primitive's z axis (cylinder axis) to the body x axis: +90 deg about y.
 Q_Z_TO_X = np.array([math.cos(math.pi / 4), 0.0, math.sin(math.pi / 4), 0.0])
@@ -69,6 +69,17 @@ def parts(g: LauvGeometry = LAUV) -> List[Part]:
         Part('stern_planes', 'box', np.array([fin_x, 0.0, 0.0]), _IDENTITY,
              np.array([g.fin_chord_m, fin_reach, g.fin_thickness_m]), 'fin'),
     ]
+
+
+def part_poses_ned(vehicle_parts: List[Part], eta_ned: np.ndarray, q_ned_body: np.ndarray):
+    """Where each part of n vehicles is, part by part: (positions (parts * n, 3), q_ned_part
+    (parts * n, 4)), with p = eta + R(q) offset_body and q_ned_part = q (x) q_body."""
+    n = eta_ned.shape[0]
+    offsets = np.array([part.offset_body for part in vehicle_parts])
+    q_parts = np.array([part.q_body for part in vehicle_parts])
+    positions = eta_ned[None] + np.einsum('nij,pj->pni', rotation_matrices(q_ned_body), offsets)
+    q = quat_multiply(np.tile(q_ned_body, (len(vehicle_parts), 1)), np.repeat(q_parts, n, axis=0))
+    return positions.reshape(-1, 3), q
 
 
 def urdf(g: LauvGeometry = LAUV, name: str = 'lauv') -> str:

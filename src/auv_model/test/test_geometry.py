@@ -4,7 +4,7 @@ import xml.dom.minidom
 
 import numpy as np
 
-from auv_model.geometry import LAUV, Q_Z_TO_X, parts, urdf
+from auv_model.geometry import LAUV, Q_Z_TO_X, part_poses_ned, parts, urdf
 from auv_model.lauv import rotation_matrices
 
 
@@ -39,3 +39,20 @@ def test_urdf_has_the_parts_and_the_flu_link():
     assert joint.getElementsByTagName('parent')[0].getAttribute('link') == 'base_link_frd'
     roll = float(joint.getElementsByTagName('origin')[0].getAttribute('rpy').split()[0])
     assert math.isclose(roll, math.pi, rel_tol=1e-9)
+
+
+def test_part_poses_are_each_part_moved_with_its_vehicle():
+    rng = np.random.default_rng(3)
+    vehicle_parts = parts()
+    eta = rng.normal(size=(5, 3)) * 20.0
+    q = rng.normal(size=(5, 4))
+    q /= np.linalg.norm(q, axis=1, keepdims=True)
+    positions, q_parts = part_poses_ned(vehicle_parts, eta, q)
+    assert positions.shape == (len(vehicle_parts) * 5, 3) and q_parts.shape == (len(vehicle_parts) * 5, 4)
+    for k, part in enumerate(vehicle_parts):
+        for i in range(5):
+            R = rotation_matrices(q[i])[0]
+            np.testing.assert_allclose(positions[5 * k + i], eta[i] + R @ part.offset_body, atol=1e-12)
+            # the part's frame in the world is the body's, then the part's own rotation
+            np.testing.assert_allclose(rotation_matrices(q_parts[5 * k + i])[0],
+                                       R @ rotation_matrices(part.q_body)[0], atol=1e-12)

@@ -151,3 +151,78 @@ class StampedSequenceEncoder:
             self._buffer[at:at + 8] = stamp
             view[:] = row
         return bytes(self._buffer)
+
+
+_FIXED = {kind: struct.Struct('<' + kind) for kind in ('I', 'Q', 'd')}
+
+
+class CdrWriter:
+    """A message written field by field, little-endian, for layouts that change with the content
+    (sequences, strings: fleet_msgs/FleetStatus). Each method appends one field (or a run of
+    fields of one type) at its CDR alignment; :meth:`data` is the serialized message.
+    """
+
+    def __init__(self):
+        self._buffer = bytearray(ENCAPSULATION_LE)
+
+    def _align(self, size: int) -> None:
+        pad = (_BODY - len(self._buffer)) % size
+        if pad:
+            self._buffer += bytes(pad)
+
+    def _fixed(self, kind: str, value) -> None:
+        packer = _FIXED[kind]
+        self._align(packer.size)
+        self._buffer += packer.pack(value)
+
+    def header(self, t_ns: int, frame_id: str) -> None:
+        """std_msgs/Header: the stamp (int32 sec, uint32 nanosec), then the frame."""
+        self._align(4)
+        self._buffer += _INT_PAIR['<'].pack(*divmod(int(t_ns), NS_PER_S))
+        self.string(frame_id)
+
+    def string(self, text: str) -> None:
+        raw = text.encode('utf-8') + b'\x00'
+        self.uint32(len(raw))
+        self._buffer += raw
+
+    def strings(self, texts: Sequence[str]) -> None:
+        """string[]: the count, then each string."""
+        self.uint32(len(texts))
+        for text in texts:
+            self.string(text)
+
+    def uint32(self, value: int) -> None:
+        self._fixed('I', value)
+
+    def uint64(self, value: int) -> None:
+        self._fixed('Q', value)
+
+    def float64(self, value: float) -> None:
+        self._fixed('d', value)
+
+    def float64s(self, values, sequence: bool = False) -> None:
+        """Consecutive float64 fields (nested Point, Vector3 flatten to these), or with ``sequence``
+        a float64[] (its count first)."""
+        self._array(np.asarray(values, dtype='<f8').ravel(), 8, sequence)
+
+    def uint16s(self, values) -> None:
+        """uint16[]: the count, then the values (each must fit 0..65535)."""
+        values = np.asarray(values, dtype=np.int64).ravel()
+        if values.size and (values.min() < 0 or values.max() > 0xFFFF):
+            raise ValueError(f'uint16 values out of range: {values.min()}..{values.max()}')
+        self._array(values.astype('<u2'), 2, True)
+
+    def octets(self, values, signed: bool = False) -> None:
+        """Consecutive one-byte fields: bool (as 0/1), uint8, or with ``signed`` int8."""
+        self._buffer += struct.pack(f'<{len(values)}{"b" if signed else "B"}', *(int(v) for v in values))
+
+    def _array(self, values: np.ndarray, size: int, sequence: bool) -> None:
+        if sequence:
+            self.uint32(values.size)
+        if values.size:
+            self._align(size)
+            self._buffer += values.tobytes()
+
+    def data(self) -> bytes:
+        return bytes(self._buffer)

@@ -7,7 +7,7 @@ from typing import Sequence
 import numpy as np
 
 from fleet_common import conversions as cv
-from fleet_msgs.msg import FleetStatus
+from fleet_common.cdr import CdrWriter
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Path
 
@@ -15,37 +15,29 @@ from . import tasks
 
 
 def fleet_status(t_ns: int, names: Sequence[str], config, out, p_ned: np.ndarray, stale: np.ndarray,
-                 obstacle_ids: Sequence[str], rejected: int) -> FleetStatus:
-    """The status of the update ``out`` (NsbOutput) at t_ns, on the hand points p_ned it used."""
-    msg = FleetStatus()
-    msg.header.stamp = cv.ns_to_stamp(t_ns)
-    msg.header.frame_id = cv.WORLD_FRAME
-    msg.vehicle_names = list(names)
-    msg.xi = float(out.xi)
-    msg.xi_rate = float(out.xi_dot)
-    cv.set_point(msg.barycenter_ned, out.barycenter_ned)
-    cv.set_point(msg.path_point_ned, config.path.position(out.xi))
-    cv.set_vector3(msg.path_error_path, out.path_error_path)
-    msg.path_error_m = float(out.path_error)
-    cv.set_vector3(msg.los_velocity_ned, out.v_los_ned)
-    msg.formation_error_m = float(out.formation_error)
+                 obstacle_ids: Sequence[str], rejected: int) -> bytes:
+    """The status of the update ``out`` (NsbOutput) at t_ns, on the hand points p_ned it used: a
+    serialized fleet_msgs/FleetStatus, written field by field in the order of its .msg (building
+    the typed message and serializing it cost ~5 % of a 3-vehicle mission's CPU)."""
+    writer = CdrWriter()
+    writer.header(t_ns, cv.WORLD_FRAME)
+    writer.strings(names)
+    writer.float64s((out.xi, out.xi_dot, *out.barycenter_ned, *config.path.position(out.xi),
+                     *out.path_error_path, out.path_error, *out.v_los_ned, out.formation_error))
     per_vehicle = np.linalg.norm(p_ned - out.desired_positions_ned, axis=1)
-    msg.formation_error_per_vehicle_m = [float(e) if a else math.nan for e, a in zip(per_vehicle, out.active_mask)]
-    msg.min_inter_vehicle_distance_m = tasks.min_pair_distance(p_ned[out.active_mask])
-    msg.d_colav_m = float(config.d_colav)
+    writer.float64s(np.where(out.active_mask, per_vehicle, math.nan), sequence=True)
+    writer.float64s((tasks.min_pair_distance(p_ned[out.active_mask]), config.d_colav))
     pairs = np.asarray(out.colav_pairs, dtype=int).reshape(-1, 2)
-    msg.colav_pair_first = [int(i) for i in pairs[:, 0]]
-    msg.colav_pair_second = [int(j) for j in pairs[:, 1]]
-    msg.colav_active = bool(out.colav_active)
-    msg.formation_active = bool(out.formation_active)
-    msg.path_following_active = bool(out.path_active)
-    msg.obstacle_avoidance_active = bool(out.obstacle_avoidance_active)
+    writer.uint16s(pairs[:, 0])
+    writer.uint16s(pairs[:, 1])
+    writer.octets((bool(out.colav_active), bool(out.formation_active), bool(out.path_active),
+                   bool(out.obstacle_avoidance_active)))
     k = int(out.oa_obstacle_index)
-    msg.avoided_obstacle_id = obstacle_ids[k] if 0 <= k < len(obstacle_ids) else ''
-    msg.avoidance_side = int(out.oa_side)
-    msg.stale_vehicles = [name for name, s in zip(names, stale) if s]
-    msg.rejected_messages = int(rejected)
-    return msg
+    writer.string(obstacle_ids[k] if 0 <= k < len(obstacle_ids) else '')
+    writer.octets((int(out.oa_side),), signed=True)
+    writer.strings([name for name, s in zip(names, stale) if s])
+    writer.uint64(int(rejected))
+    return writer.data()
 
 
 def path_message(path, points: int = 400) -> Path:

@@ -39,9 +39,8 @@ from geometry_msgs.msg import AccelStamped, Point, TwistStamped
 from nav_msgs.msg import Odometry, Path
 from visualization_msgs.msg import Marker, MarkerArray
 
-from auv_model.geometry import parts as hull_parts
+from auv_model.geometry import part_poses_ned, parts as hull_parts
 from auv_model.kinematics import hand_points_from_odometry
-from auv_model.lauv import quat_multiply, rotation_matrices
 from fleet_common import conversions as cv
 from fleet_common import diagnostics as diag
 from fleet_common import sources as src
@@ -459,7 +458,10 @@ class NsbSupervisorNode(Node):
         add(('path', 0), path)
         self._markers = cv.MarkerArrayBytes(MarkerArray(markers=markers))
         self._marker_obstacles = n_obstacles
-        moved = [(part.name, 'pose') for part in HULL_PARTS] + [
+        # Every hull part of every vehicle, part by part: one write per publish.
+        self._hull_pose_index = self._markers.index('pose', [self._marker_at[part.name, i] for part in HULL_PARTS
+                                                             for i in range(self.n)])
+        moved = [
             ('hull', 'color'), ('name', 'pose'), ('hand', 'pose'), ('velocity', 'points'), ('slot', 'pose'),
             ('slot', 'color')]
         # (marker key, field) -> where that field is in the bytes, for every vehicle (MarkerArrayBytes.index)
@@ -473,11 +475,7 @@ class NsbSupervisorNode(Node):
             self._build_markers(len(rows))
         mb, at, index, out = self._markers, self._marker_at, self._marker_index, self.last_output
         mb.set_stamp(t_ns)
-        # Each hull part at the vehicle's pose: p = eta + R(q) offset, q_part_ned = q (x) q_part_body.
-        R = rotation_matrices(self.q_ned_body)
-        for part in HULL_PARTS:
-            mb.set_poses(index[part.name, 'pose'], self.eta_ned + R @ part.offset_body,
-                         quat_multiply(self.q_ned_body, np.tile(part.q_body, (self.n, 1))))
+        mb.set_poses(self._hull_pose_index, *part_poses_ned(HULL_PARTS, self.eta_ned, self.q_ned_body))
         mb.set_colors(index['hull', 'color'], np.where(self.stale[:, None], STALE_RGBA, PART_COLORS['hull']))
         mb.set_poses(index['name', 'pose'], self.eta_ned + NAME_OFFSET_NED)
         mb.set_poses(index['hand', 'pose'], self.p_ned)
