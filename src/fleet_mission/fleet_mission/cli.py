@@ -210,7 +210,23 @@ def _print_summary(out: Path, scenario, metrics, exit_reason, quiet):
     if theorem4:
         print(f'  {theorem4}')
     if metrics.get('deterministic') is False:
-        print('  NOT deterministic: ' + '; '.join(metrics.get('nondeterminism') or []))
+        print('  NOT deterministic: ' + _nondeterminism_text(metrics.get('nondeterminism') or []))
+
+
+#: The summary shows this many reasons a run is not deterministic, each cut at REASON_CHARS (a
+#: 200-vehicle run that lost steps has a reason per stream, 800 of them); metrics.json has them all.
+SUMMARY_REASONS = 4
+REASON_CHARS = 160
+
+
+def _nondeterminism_text(reasons) -> str:
+    """The first SUMMARY_REASONS reasons, each at most REASON_CHARS long, and how many are left out."""
+    shown = [reason if len(reason) <= REASON_CHARS else reason[:REASON_CHARS - 1].rstrip() + '…'
+             for reason in reasons[:SUMMARY_REASONS]]
+    left = len(reasons) - len(shown)
+    cut = left or any(len(reason) > REASON_CHARS for reason in reasons[:SUMMARY_REASONS])
+    return '; '.join(shown) + (f'; and {left} more' if left else '') + \
+        (" (all in metrics.json, 'nondeterminism')" if cut else '')
 
 
 def _theorem4_text(theorem4) -> Optional[str]:

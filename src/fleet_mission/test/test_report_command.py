@@ -22,3 +22,22 @@ def test_report_command_prints_the_summary_not_the_json(tmp_path, capsys):
     assert lines[4] == '  thrust saturated 10 s (auv0 10 s)'    # the synthetic auv0 saturates for 0 <= t < 10
     assert lines[5] == '  written: metrics.json, trajectories.png, timeseries.png'
     assert not any(line.lstrip().startswith(('{', '"')) for line in lines)
+
+
+LONG = 'the recording does not hold the last step of ' + ' '.join(f'/auv{i}/odom' for i in range(200))
+NONDETERMINISM_TEXTS = [
+    ([], ''),
+    (['time_mode realtime (paced by the wall clock)'], 'time_mode realtime (paced by the wall clock)'),
+    ([f'/auv{i}/odom: 3 steps missing from the recording' for i in range(6)],
+     '/auv0/odom: 3 steps missing from the recording; /auv1/odom: 3 steps missing from the recording; '
+     '/auv2/odom: 3 steps missing from the recording; /auv3/odom: 3 steps missing from the recording; '
+     "and 2 more (all in metrics.json, 'nondeterminism')"),
+    ([LONG], LONG[:159].rstrip() + "\u2026 (all in metrics.json, 'nondeterminism')"),
+]
+
+
+def test_a_long_list_of_reasons_is_cut_in_the_summary():
+    from fleet_mission import cli
+    for reasons, expected in NONDETERMINISM_TEXTS:
+        assert cli._nondeterminism_text(reasons) == expected
+        assert len(cli._nondeterminism_text(reasons)) <= (cli.REASON_CHARS + 2) * cli.SUMMARY_REASONS + 60
