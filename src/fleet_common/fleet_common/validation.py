@@ -24,10 +24,6 @@ MAX_OBSTACLES = 256
 MAX_STAMP_AHEAD_S = 60.0        # a stamp this far ahead of our clock is a clock fault
 
 
-def _finite(values) -> bool:
-    return bool(np.all(np.isfinite(np.asarray(values, dtype=float))))
-
-
 def check_vector(name: str, values, limit: float) -> Optional[str]:
     values = np.asarray(values, dtype=float).ravel()
     magnitude = math.hypot(*values.tolist())         # never overflows for finite components
@@ -110,16 +106,18 @@ def hand_accel_problem(t_ns: int, frame_id: str, mu_ned, _angular) -> Optional[s
 
 def check_wrench(force_body, torque_body, thrust_limit_n: float, moment_limit_nm: float
                  ) -> Optional[str]:
-    """Reject what is absurd (non-finite, or far beyond the actuators); clipping handles the rest."""
-    force = np.asarray(force_body, dtype=float)
-    torque = np.asarray(torque_body, dtype=float)
-    if not (_finite(force) and _finite(torque)):
-        return f'wrench: not finite (force {force.tolist()}, torque {torque.tolist()})'
+    """Reject what is absurd (non-finite, or far beyond the actuators); clipping handles the rest.
+    (On Python floats: the simulator checks every vehicle's command at every step.)"""
+    force = [float(v) for v in force_body]
+    torque = [float(v) for v in torque_body]
+    if not all(math.isfinite(v) for v in force + torque):
+        return f'wrench: not finite (force {force}, torque {torque})'
     absurd = 10.0  # ten times the actuator limit is not a saturation, it is an error upstream
     if abs(force[0]) > absurd * thrust_limit_n:
         return f'wrench.force.x: {force[0]:.3g} N is beyond {absurd:.0f}x the thrust limit {thrust_limit_n:.3g} N'
-    if np.max(np.abs(torque[1:])) > absurd * moment_limit_nm:
-        return (f'wrench.torque: {np.max(np.abs(torque[1:])):.3g} N m is beyond {absurd:.0f}x '
+    moment = max(abs(torque[1]), abs(torque[2]))
+    if moment > absurd * moment_limit_nm:
+        return (f'wrench.torque: {moment:.3g} N m is beyond {absurd:.0f}x '
                 f'the fin moment limit {moment_limit_nm:.3g} N m')
     return None
 

@@ -49,7 +49,8 @@ def test_frame():
 @pytest.mark.parametrize('force,torque,ok', [
     ([5, 0, 0], [0, 1, 1], True), ([50, 0, 0], [0, 1, 1], True),   # clipped later, not rejected
     ([500, 0, 0], [0, 0, 0], False), ([math.nan, 0, 0], [0, 0, 0], False),
-    ([5, 0, 0], [0, 1e3, 0], False)])
+    ([5, 0, 0], [0, 1e3, 0], False), ([5, 0, 0], [0, 0, -1e3], False), ([-500, 0, 0], [0, 0, 0], False),
+    ([5, math.inf, 0], [0, 0, 0], False), ([5, 0, 0], [math.nan, 0, 0], False), ([5, 0, 0], [0, 33.9, -33.9], True)])
 def test_wrench(force, torque, ok):
     assert (val.check_wrench(np.array(force, float), np.array(torque, float), 10.0, 3.4) is None) == ok
 
