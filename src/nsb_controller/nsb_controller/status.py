@@ -18,7 +18,7 @@ def fleet_status(t_ns: int, names: Sequence[str], config, out, p_ned: np.ndarray
                  obstacle_ids: Sequence[str], rejected: int) -> bytes:
     """The status of the update ``out`` (NsbOutput) at t_ns, on the hand points p_ned it used: a
     serialized fleet_msgs/FleetStatus, written field by field in the order of its .msg (building
-    the typed message and serializing it cost ~5 % of a 3-vehicle mission's CPU)."""
+    the typed message and serializing it cost ~7 % of a 3-vehicle mission's CPU)."""
     writer = CdrWriter()
     writer.header(t_ns, cv.WORLD_FRAME)
     writer.strings(names)
