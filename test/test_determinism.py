@@ -115,10 +115,13 @@ def test_a_barrier_timeout_makes_the_run_not_deterministic_and_says_who(tmp_path
     stdout, stderr = finish(proc, 300)
     assert proc.returncode == 0, stdout + stderr
     metrics = json.loads((out / 'metrics.json').read_text())
-    assert metrics['deterministic'] is False
-    assert metrics['lockstep_timeouts'] >= 1 and metrics['lockstep_timeout_vehicles'] == ['auv1']
-    assert any('lockstep timeouts' in reason and 'auv1' in reason for reason in metrics['nondeterminism'])
-    assert 'NOT deterministic' in stdout and 'auv1' in stdout
+    # (every assertion says what the run did: this test failed once and left nothing to read)
+    verdict = {key: metrics.get(key) for key in ('deterministic', 'lockstep_timeouts', 'lockstep_timeout_vehicles',
+                                                 'nondeterminism')}
+    assert metrics['deterministic'] is False, verdict
+    assert metrics['lockstep_timeouts'] >= 1 and metrics['lockstep_timeout_vehicles'] == ['auv1'], verdict
+    assert any('lockstep timeouts' in reason and 'auv1' in reason for reason in metrics['nondeterminism']), verdict
+    assert 'NOT deterministic' in stdout and 'auv1' in stdout, stdout
     assert metrics['seed'] == 7
     metadata = yaml.safe_load((out / 'bag' / 'metadata.yaml').read_text())
     assert metadata['rosbag2_bagfile_information']['custom_data']['seed'] == '7'
