@@ -153,7 +153,7 @@ class StampedSequenceEncoder:
         return bytes(self._buffer)
 
 
-_FIXED = {kind: struct.Struct('<' + kind) for kind in ('I', 'Q', 'd')}
+_FIXED = {kind: struct.Struct('<' + kind) for kind in ('I', 'Q')}
 
 
 class CdrWriter:
@@ -197,9 +197,6 @@ class CdrWriter:
 
     def uint64(self, value: int) -> None:
         self._fixed('Q', value)
-
-    def float64(self, value: float) -> None:
-        self._fixed('d', value)
 
     def float64s(self, values, sequence: bool = False) -> None:
         """Consecutive float64 fields (nested Point, Vector3 flatten to these), or with ``sequence``
