@@ -1,9 +1,10 @@
 """Process layouts and record profiles change how a mission runs, never what it computes.
 
 The 60 s paper mission is flown per node (the reference), grouped (the three controllers in one
-process), single (every node and the recorder in one fleet_container) and with the two smaller
-record profiles: every stream a run records is the reference's, bit for bit, and the metrics are
-the reference's apart from wall-clock fields and what a profile does not record. ``make bench``
+process), single (every node and the recorder in one fleet_container, with the in-process
+delivery and without it) and with the two smaller record profiles: every stream a run records
+is the reference's, bit for bit, and the metrics are the reference's apart from wall-clock
+fields and what a profile does not record. ``make bench``
 measures what each layout costs."""
 import json
 import subprocess
@@ -20,6 +21,7 @@ RUNS = {   # name -> scenario changes
     'per_node': {},
     'grouped': {'mission.process_layout': 'grouped', 'vehicles.controllers_per_process': 3},
     'single': {'mission.process_layout': 'single'},
+    'single_dds': {'mission.process_layout': 'single', 'mission.in_process_delivery': False},
     'single_states': {'mission.process_layout': 'single', 'mission.record_profile': 'states'},
     'minimal': {'mission.record_profile': 'minimal'},
 }
@@ -45,7 +47,7 @@ def metrics(out):
     return json.loads((out / 'metrics.json').read_text())
 
 
-@pytest.mark.parametrize('name', ['grouped', 'single', 'single_states', 'minimal'])
+@pytest.mark.parametrize('name', ['grouped', 'single', 'single_dds', 'single_states', 'minimal'])
 def test_every_stream_a_layout_or_profile_records_is_the_reference_bit_for_bit(runs, name):
     from fleet_analysis.determinism import recorded_streams
     reference = recorded_streams(runs['per_node'] / 'bag')
@@ -55,7 +57,7 @@ def test_every_stream_a_layout_or_profile_records_is_the_reference_bit_for_bit(r
         assert messages == reference[topic], f'{name}: {topic}'
 
 
-@pytest.mark.parametrize('name', ['grouped', 'single'])
+@pytest.mark.parametrize('name', ['grouped', 'single', 'single_dds'])
 def test_layouts_give_the_reference_metrics(runs, name):
     from fleet_analysis.determinism import RUN_SPECIFIC_METRICS
     reference, other = metrics(runs['per_node']), metrics(runs[name])
@@ -65,10 +67,24 @@ def test_layouts_give_the_reference_metrics(runs, name):
             assert other.get(key) == reference.get(key), key
 
 
+@pytest.mark.parametrize('name, in_process', [('single', True), ('single_dds', False)])
+def test_the_single_layout_delivers_in_process_unless_told_not_to(runs, name, in_process):
+    manifest = yaml.safe_load((runs[name] / 'params' / 'fleet_container.yaml').read_text())
+    assert manifest['in_process'] is in_process
+    log = (runs[name] / 'logs' / 'fleet_container.log').read_text()
+    line = next((line for line in log.splitlines() if 'in-process delivery:' in line), None)
+    if not in_process:
+        assert line is None, line
+        return
+    # 60 s at 10 Hz: each vehicle's odom alone reaches its controller, the supervisor and the bag.
+    handed_over = int(line.split('delivery: ')[1].split()[0])
+    assert handed_over >= 600 * 3 * 3, line
+
+
 def test_each_layout_runs_the_processes_it_names(runs):
     processes = {name: set(json.loads((out / 'mission.json').read_text())['node_exit_codes'])
                  for name, out in runs.items()}
-    assert processes['single'] == {'fleet_container'}
+    assert processes['single'] == processes['single_dds'] == {'fleet_container'}
     assert processes['grouped'] == {'recorder', 'nsb_supervisor', 'fleet_sim', 'hand_position_controller_auv0-auv2'}
     assert processes['per_node'] == {'recorder', 'nsb_supervisor', 'fleet_sim', *(
         f'hand_position_controller_auv{i}' for i in range(3))}

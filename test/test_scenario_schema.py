@@ -295,6 +295,16 @@ def test_controllers_per_process_needs_the_grouped_layout():
     assert grouped.data['vehicles']['controllers_per_process'] == 3
 
 
+def test_turning_in_process_delivery_off_needs_the_single_layout():
+    data = with_value(base_data(), ('mission', 'in_process_delivery'), False)
+    for layout in ('per_node', 'grouped'):
+        expect_error(with_value(copy.deepcopy(data), ('mission', 'process_layout'), layout),
+                     'mission.in_process_delivery')
+    single = scn.validate(with_value(data, ('mission', 'process_layout'), 'single'), PAPER)
+    assert single.data['mission']['in_process_delivery'] is False
+    assert scn.validate(base_data(), PAPER).data['mission']['in_process_delivery'] is True
+
+
 @pytest.mark.parametrize('overrides, field, value', [
     ({'mission.process_layout': 'single'}, ('mission', 'process_layout'), 'single'),
     ({'mission.record_profile': 'states'}, ('mission', 'record_profile'), 'states'),

@@ -5,7 +5,10 @@ classes, names, namespaces, parameters and topics as ``ros2 run`` gives them one
 so the ros2 CLI and the bag cannot tell the layouts apart, but one DDS participant for all of
 them (rmw_fastrtps creates one per process) and one executor: a message between two nodes of
 the process is delivered inside Fast DDS, without a socket or a shared-memory segment, and no
-process waits for the kernel to wake it for each delivery.
+process waits for the kernel to wake it for each delivery. With ``in_process`` (the default), a
+message between two nodes of the process does not even go through Fast DDS: it is handed over as
+its bytes (``in_process_bus``), as rclcpp's intra-process communication does for C++ components,
+and goes over DDS only when a reader outside the process (``ros2 topic echo``) is matched.
 
 The process is described by a manifest (YAML), the way a launch file describes many::
 
@@ -18,6 +21,7 @@ The process is described by a manifest (YAML), the way a launch file describes m
       - kind: fleet_sim
         ros_args: [--params-file, params/fleet_sim.yaml]
     recorder: [--out, bag, --all-vehicle-topics, auv0]   # optional: the recorder's command line
+    in_process: true             # optional (default true): deliver between the nodes in process
 
 ``fleet_mission run`` writes one for ``mission.process_layout: single``. The process ends on
 Ctrl-C / SIGTERM, when the recorder (if any) has closed its bag, or, without a recorder, when
@@ -56,9 +60,11 @@ def read_manifest(path: Path) -> Dict[str, Any]:
         raise ManifestError(f'{path}: {err}') from err
     if not isinstance(data, dict) or not isinstance(data.get('nodes'), list) or not data['nodes']:
         raise ManifestError(f'{path}: nodes: a non-empty list of nodes is required')
-    unknown = set(data) - {'nodes', 'recorder'}
+    unknown = set(data) - {'nodes', 'recorder', 'in_process'}
     if unknown:
-        raise ManifestError(f'{path}: unknown key(s) {sorted(unknown)} (known: nodes, recorder)')
+        raise ManifestError(f'{path}: unknown key(s) {sorted(unknown)} (known: nodes, recorder, in_process)')
+    if not isinstance(data.get('in_process', True), bool):
+        raise ManifestError(f'{path}: in_process: true (the default) or false')
     for index, entry in enumerate(data['nodes']):
         _check_entry(f'{path}: nodes[{index}]', entry)
     recorder = data.get('recorder')
@@ -86,21 +92,27 @@ def _strings(value: Any) -> bool:
 
 
 def write_manifest(path: Path, nodes: Sequence[Mapping[str, Any]],
-                   recorder: Optional[Sequence[str]] = None) -> Path:
+                   recorder: Optional[Sequence[str]] = None, in_process: Optional[bool] = None) -> Path:
     """A manifest file for these node entries (and the recorder's command line, if any)."""
     data: Dict[str, Any] = {'nodes': [dict(entry) for entry in nodes]}
     if recorder is not None:
         data['recorder'] = list(recorder)
+    if in_process is not None:
+        data['in_process'] = in_process
     path = Path(path)
     path.write_text(yaml.safe_dump(data, sort_keys=False))
     read_manifest(path)      # what we write, we can read
     return path
 
 
-def create_node(entry: Mapping[str, Any]):
-    """One node of a manifest entry: its class, with the entry's ROS arguments as node-local ones."""
+def create_node(entry: Mapping[str, Any], bus=None):
+    """One node of a manifest entry: its class (its in-process form on ``bus``, if given), with the
+    entry's ROS arguments as node-local ones."""
     module_name, class_name = NODE_KINDS[entry['kind']]
     node_class = getattr(importlib.import_module(module_name), class_name)
+    if bus is not None:
+        from .in_process_nodes import in_process_class
+        node_class = in_process_class(node_class, bus)
     cli_args = ['--ros-args', *entry.get('ros_args', [])]
     if entry['kind'] == 'hand_position_controller':   # the container gives them one wall timer
         return node_class(entry.get('namespace') or None, wall_timer=False, cli_args=cli_args)
@@ -113,22 +125,27 @@ def _label(entry: Mapping[str, Any]) -> str:
     return f'{entry["namespace"]}/{entry["kind"]}' if entry.get('namespace') else entry['kind']
 
 
-def create_nodes(manifest: Mapping[str, Any]) -> Tuple[List[Any], Any, Any]:
-    """(nodes, recorder or None, live view or None), the recorder first so it sees every stream."""
+def create_nodes(manifest: Mapping[str, Any], bus=None) -> Tuple[List[Any], Any, Any]:
+    """(nodes, recorder or None, live view or None), the recorder first so it sees every stream;
+    with ``bus``, every node's in-process form on it."""
     from . import recorder as rec
     recorder = live = None
     if manifest.get('recorder') is not None:
         args = rec.parse_command_line(manifest['recorder'])
         if Path(args.out).exists():
             raise ManifestError(f'recorder: {args.out} exists already; a bag directory must be new')
-        recorder, live = rec.recorder_from_args(args)
+        recorder_class = None
+        if bus is not None:
+            from .in_process_nodes import in_process_class
+            recorder_class = in_process_class(rec.BagRecorder, bus)
+        recorder, live = rec.recorder_from_args(args, node_class=recorder_class)
     from rclpy.exceptions import ParameterException
     from fleet_common.spin import describe_parameter_error
     nodes = []
     try:
         for entry in manifest['nodes']:
             try:
-                nodes.append(create_node(entry))
+                nodes.append(create_node(entry, bus))
             except (ValueError, OSError, ParameterException) as err:
                 raise ManifestError(f'{_label(entry)}: {describe_parameter_error(err)}') from err
         from hand_position_ctrl.controller_node import share_wall_timer
@@ -157,8 +174,9 @@ def _finished(nodes: Sequence[Any], recorder) -> bool:
     return all(getattr(node, 'done', False) for node in nodes)
 
 
-def spin(nodes: Sequence[Any], recorder, stop: Dict[str, Any]) -> None:
-    """Every node on one executor until a signal, the end (``_finished``) or rclpy shutdown."""
+def spin(nodes: Sequence[Any], recorder, stop: Dict[str, Any], bus=None) -> None:
+    """Every node on one executor until a signal, the end (``_finished``) or rclpy shutdown; then
+    what the in-process ``bus`` (if any) carried, on stdout."""
     import rclpy
     from fleet_common.spin import make_executor, profiled, spin_until
     executor = make_executor()
@@ -170,10 +188,14 @@ def spin(nodes: Sequence[Any], recorder, stop: Dict[str, Any]) -> None:
             spin_until(executor, lambda: stop['signal'] is not None or not rclpy.ok() or _finished(nodes, recorder))
     finally:
         executor.shutdown()
+        if bus is not None:
+            print(f'fleet_container: {bus.summary()}', flush=True)
 
 
 def main(argv: Optional[Sequence[str]] = None) -> int:
     import rclpy
+    from .in_process_bus import InProcessBus
+    from .in_process_nodes import start_delivery
     from rclpy.signals import SignalHandlerOptions
     from rclpy.utilities import remove_ros_args
 
@@ -191,9 +213,13 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     previous = {sig: signal.signal(sig, request_stop) for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)}
     code = 0
     try:
-        nodes, recorder, live = create_nodes(read_manifest(Path(options.manifest)))
+        manifest = read_manifest(Path(options.manifest))
+        bus = InProcessBus() if manifest.get('in_process', True) else None
+        nodes, recorder, live = create_nodes(manifest, bus)
+        if bus is not None:
+            start_delivery(bus, recorder if recorder is not None else nodes[0])
         try:
-            spin(nodes, recorder, stop)
+            spin(nodes, recorder, stop, bus)
         finally:
             destroy(nodes, recorder, live)
     except ManifestError as err:

@@ -381,7 +381,8 @@ class MissionRun:
         entries.append({'kind': 'fleet_sim', 'ros_args': self._simulator_args()})
         recorder = recorder_arguments(self.scenario, self.out / 'bag', self.seed, self.foxglove_port) \
             if self.record else None
-        manifest = write_manifest(self.out / 'params' / 'fleet_container.yaml', entries, recorder)
+        manifest = write_manifest(self.out / 'params' / 'fleet_container.yaml', entries, recorder,
+                                  in_process=self.scenario.data['mission']['in_process_delivery'])
         self.group.start_node(CONTAINER, 'fleet_mission', 'fleet_container', args=[str(manifest)])
         if self.record:
             self.expected_nodes['recorder'] = 'fleet_recorder'

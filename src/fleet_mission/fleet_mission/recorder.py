@@ -1083,9 +1083,11 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     return code
 
 
-def recorder_from_args(args: argparse.Namespace, **node_kwargs) -> Tuple[BagRecorder, object]:
+def recorder_from_args(args: argparse.Namespace, node_class: type = None, **node_kwargs
+                       ) -> Tuple[BagRecorder, object]:
     """The recorder of a parsed command line (``parse_command_line``) and its live view (None
-    without ``--foxglove``); rclpy must be initialized. fleet_container hosts one this way."""
+    without ``--foxglove``); rclpy must be initialized. fleet_container hosts one this way, with
+    ``node_class`` a subclass of BagRecorder (its in-process form)."""
     topics: Dict[str, Optional[str]] = {}
     if args.all_vehicle_topics is not None:
         topics.update(vehicle_topics(args.all_vehicle_topics))
@@ -1093,23 +1095,24 @@ def recorder_from_args(args: argparse.Namespace, **node_kwargs) -> Tuple[BagReco
     typestore = build_typestore()
     live = _start_live_view(args, typestore, topics)
     try:
-        return _recorder_from_args(args, Path(args.out), topics, live, typestore, **node_kwargs), live
+        return _recorder_from_args(args, Path(args.out), topics, live, typestore,
+                                   node_class or BagRecorder, **node_kwargs), live
     except BaseException:
         if live is not None:
             live.close()
         raise
 
 
-def _recorder_from_args(args: argparse.Namespace, out: Path, topics, live, typestore, **node_kwargs
-                        ) -> BagRecorder:
-    return BagRecorder(out, topics, record_all=args.record_all, typestore=typestore,
-                       discover=not args.no_discovery, flush_period_s=args.flush_period,
-                       compression=args.compression,
-                       custom_data=dict(item.split('=', 1) for item in args.meta),
-                       end_time_s=args.end_time, end_topics=args.end_topics,
-                       end_grace_s=args.end_grace, end_timeout_s=args.end_timeout,
-                       ready_topics=args.ready_topics, log_time=args.log_time,
-                       progress_topics=args.progress_topics, live=live, **node_kwargs)
+def _recorder_from_args(args: argparse.Namespace, out: Path, topics, live, typestore, node_class,
+                        **node_kwargs) -> BagRecorder:
+    return node_class(out, topics, record_all=args.record_all, typestore=typestore,
+                      discover=not args.no_discovery, flush_period_s=args.flush_period,
+                      compression=args.compression,
+                      custom_data=dict(item.split('=', 1) for item in args.meta),
+                      end_time_s=args.end_time, end_topics=args.end_topics,
+                      end_grace_s=args.end_grace, end_timeout_s=args.end_timeout,
+                      ready_topics=args.ready_topics, log_time=args.log_time,
+                      progress_topics=args.progress_topics, live=live, **node_kwargs)
 
 
 def _start_live_view(args: argparse.Namespace, typestore, topics: Mapping[str, Optional[str]]):

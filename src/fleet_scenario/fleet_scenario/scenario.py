@@ -231,6 +231,10 @@ SCHEMA: Dict[str, Any] = {
                                 "(vehicles.controllers_per_process controllers per process) or 'single' "
                                 '(every node and the recorder in one process on one executor: '
                                 'fleet_container)', choices=PROCESS_LAYOUTS),
+        'in_process_delivery': Field('bool', True, "the single layout: a message between two nodes of the "
+                                     'container is handed over in process as its bytes, and goes over DDS '
+                                     'only to readers outside it (false: every message through DDS, to '
+                                     'measure what that costs)'),
         'wall_timeout_s': F(1.0, 1e6, None, 'abort if the mission takes longer than this wall time '
                             '(null = 10 x duration_s + 120)', nullable=True),
     },
@@ -626,7 +630,8 @@ def validate(data: Any, source: Optional[Path] = None) -> Scenario:
 
 
 def _check_layout(checked: Mapping[str, Any], problems: _Problems) -> None:
-    """controllers_per_process says how the 'grouped' layout groups; with another it would be ignored."""
+    """controllers_per_process says how the 'grouped' layout groups, in_process_delivery how the
+    'single' one delivers; with another layout either would be ignored."""
     if not problems.ok('vehicles.controllers_per_process', 'mission.process_layout'):
         return
     layout = checked['mission']['process_layout']
@@ -635,6 +640,10 @@ def _check_layout(checked: Mapping[str, Any], problems: _Problems) -> None:
         with problems.collect():
             _fail('vehicles.controllers_per_process', f'{per_process} controllers per process needs '
                   f"mission.process_layout: grouped (it is {layout!r})")
+    if not checked['mission']['in_process_delivery'] and layout != 'single':
+        with problems.collect():
+            _fail('mission.in_process_delivery', 'only the single layout delivers in process; false needs '
+                  f"mission.process_layout: single (it is {layout!r})")
 
 
 def plan_steps(checked: Mapping[str, Any]) -> int:

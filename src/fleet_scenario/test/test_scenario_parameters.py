@@ -130,7 +130,7 @@ NOT_NODE_PARAMETERS = {
     'formation.pattern': 'expanded into formation.offsets_path (test_scenario_schema.py)',
     'mission.end_xi': 'fleet_mission run', 'mission.record': 'fleet_mission run',
     'mission.wall_timeout_s': 'fleet_mission run', 'mission.process_layout': 'fleet_mission run',
-    'mission.record_profile': 'fleet_mission run',
+    'mission.record_profile': 'fleet_mission run', 'mission.in_process_delivery': 'the fleet_container manifest',
 }
 # Parameters set by the mapping itself rather than by one scenario field (the expected publishers:
 # the suite's node names, as fleet_mission starts the nodes).

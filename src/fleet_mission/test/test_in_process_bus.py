@@ -1,0 +1,117 @@
+"""The in-process bus without ROS: publish order, QoS depth, rounds, echoes and removed routes."""
+import pytest
+
+from fleet_mission.in_process_bus import ECHO_MEMORY, InProcessBus, Route
+
+
+def recording_route(log, name, depth=None):
+    return Route(lambda data: log.append((name, data)), depth)
+
+
+def test_messages_are_delivered_in_publish_order_across_routes():
+    log, bus = [], InProcessBus()
+    a, b = recording_route(log, 'a'), recording_route(log, 'b')
+    bus.add('/x', a), bus.add('/x', b), bus.add('/y', a)
+    bus.send(bus.routes('/x'), b'1', echoed=False)
+    bus.send(bus.routes('/y'), b'2', echoed=False)
+    bus.send(bus.routes('/x'), b'3', echoed=False)
+    assert bus.deliver() is False
+    assert log == [('a', b'1'), ('b', b'1'), ('a', b'2'), ('a', b'3'), ('b', b'3')]
+    assert bus.delivered == 5 and bus.pending == 0
+
+
+def test_the_first_message_on_an_empty_bus_wakes_the_executor_once():
+    wakes = []
+    bus = InProcessBus(wake=lambda: wakes.append(1))
+    route = bus.add('/x', Route(lambda data: None, None))
+    bus.send([route], b'1', echoed=False)
+    bus.send([route], b'2', echoed=False)
+    assert wakes == [1]
+    bus.deliver()
+    bus.send([route], b'3', echoed=False)
+    assert wakes == [1, 1]
+
+
+def test_a_round_delivers_what_was_queued_before_it_and_says_more_came():
+    log, bus = [], InProcessBus()
+    second = bus.add('/second', recording_route(log, 'second'))
+
+    def forward(data):
+        log.append(('first', data))
+        bus.send([second], data + b'!', echoed=False)
+    first = bus.add('/first', Route(forward, None))
+    bus.send([first], b'm', echoed=False)
+    assert bus.deliver() is True            # the forwarded message waits for the next round
+    assert log == [('first', b'm')]
+    assert bus.deliver() is False
+    assert log == [('first', b'm'), ('second', b'm!')]
+
+
+@pytest.mark.parametrize('depth, sent, received', [
+    (1, [b'1', b'2', b'3'], [b'3']),
+    (2, [b'1', b'2', b'3'], [b'2', b'3']),
+    (None, [b'1', b'2', b'3'], [b'1', b'2', b'3']),   # keep all
+    (5, [b'1'], [b'1']),
+])
+def test_a_route_keeps_at_most_its_depth_like_a_keep_last_queue(depth, sent, received):
+    log, bus = [], InProcessBus()
+    route = bus.add('/x', recording_route(log, 'r', depth))
+    for data in sent:
+        bus.send([route], data, echoed=False)
+    bus.deliver()
+    assert [data for _, data in log] == received
+
+
+def test_the_dds_copy_of_an_echoed_message_is_dropped_and_anything_else_delivered():
+    log, bus = [], InProcessBus()
+    route = bus.add('/x', recording_route(log, 'r'))
+    bus.send([route], b'ours', echoed=True)
+    bus.deliver()
+    route.from_dds(b'ours')          # the copy DDS brings back: already delivered
+    route.from_dds(b'theirs')        # from another process: delivered
+    route.from_dds(b'ours')          # a second identical message is news: only one echo was due
+    assert log == [('r', b'ours'), ('r', b'theirs'), ('r', b'ours')]
+    assert route.echoes_dropped == 1
+
+
+def test_a_message_not_sent_over_dds_expects_no_echo():
+    log, bus = [], InProcessBus()
+    route = bus.add('/x', recording_route(log, 'r'))
+    bus.send([route], b'm', echoed=False)
+    bus.deliver()
+    route.from_dds(b'm')
+    assert log == [('r', b'm'), ('r', b'm')] and route.echoes_dropped == 0
+
+
+def test_echoes_that_never_come_are_forgotten_after_echo_memory():
+    route = Route(lambda data: None, None)
+    bus = InProcessBus()
+    for i in range(ECHO_MEMORY + 5):
+        bus.send([route], str(i).encode(), echoed=True)
+    assert len(route.echoes) == ECHO_MEMORY and b'0' not in route.echoes
+
+
+def test_a_removed_route_gets_nothing_more_not_even_what_was_queued():
+    log, bus = [], InProcessBus()
+    kept, removed = bus.add('/x', recording_route(log, 'kept')), bus.add('/x', recording_route(log, 'removed'))
+    bus.send(bus.routes('/x'), b'1', echoed=False)
+    bus.remove('/x', removed)
+    bus.send(bus.routes('/x'), b'2', echoed=False)
+    bus.deliver()
+    assert log == [('kept', b'1'), ('kept', b'2')]
+    assert list(bus.routes('/x')) == [kept] and list(bus.routes('/unknown')) == []
+    bus.remove('/x', removed)        # twice: nothing happens
+
+
+def test_a_failing_callback_leaves_the_rest_of_the_round_queued():
+    log, bus = [], InProcessBus()
+
+    def fail(data):
+        raise RuntimeError('callback failed')
+    bus.add('/x', Route(fail, None))
+    bus.add('/x', recording_route(log, 'after'))
+    bus.send(bus.routes('/x'), b'1', echoed=False)
+    with pytest.raises(RuntimeError, match='callback failed'):
+        bus.deliver()
+    assert bus.pending == 1
+    assert bus.deliver() is False and log == [('after', b'1')]
