@@ -16,6 +16,8 @@ figures with PASS/MISS; nothing is asserted. Phases (default order):
              pre-serialized messages on (bench_tools.lockstep_floor), for 3 and 200 vehicles: what the
              single layout would reach if the nodes computed nothing
   lockstep   lockstep_rtf: the paper mission through ``fleet_mission run`` (recorded; metrics.json)
+  lockstep_single  lockstep_rtf_single: the same in one fleet_container, and lockstep_rtf_single_dds
+             without its in-process delivery (in_process_speedup: the ratio of the two)
   live_view  live_view_rtf_cost: the same with and without the Foxglove server (--foxglove, no client)
   probe      the same mission without the recorder, watched by a passive probe: RTF and the
              per-hop latencies of one lockstep step (simulator -> supervisor -> controller -> simulator)
@@ -49,6 +51,7 @@ from pathlib import Path
 from typing import Dict, List, Optional
 
 import numpy as np
+import yaml
 
 from .bench_tools import core_loop, lockstep_floor, procwatch
 from .bench_tools.campaign_bench import run_campaign_bench
@@ -577,6 +580,8 @@ def build_table(res: dict) -> List[str]:
     row('lockstep_rtf', res.get('lockstep_rtf'), 'x')
     row('lockstep_step_ms', res.get('lockstep_step_ms'), 'ms')
     row('lockstep_rtf_single', res.get('lockstep_rtf_single'), 'x')
+    row('  (the same, every message through DDS)', res.get('lockstep_rtf_single_dds'), 'x')
+    row('in_process_speedup', res.get('in_process_speedup'), 'x')
     row('live_view_rtf_cost', res.get('live_view_rtf_cost'), '')
     row('  (live view, per message, no client)', res.get('live_view_log_us'), 'us CPU')
     row('  (live view share of the step CPU)', res.get('live_view_cpu_share'), '')
@@ -655,7 +660,8 @@ def _realtime_rows(res: dict, row, lines: List[str]) -> None:
 
 def _where_the_time_goes(d: dict) -> List[str]:
     lines = ['', 'where the time goes']
-    missions = [(name, d.get(name)) for name in ('lockstep', 'lockstep_single', 'probe', 'fleet50', 'fleet50_recorded')]
+    missions = [(name, d.get(name)) for name in ('lockstep', 'lockstep_single', 'lockstep_single_dds', 'probe',
+                                                 'fleet50', 'fleet50_recorded')]
     missions += [(f'fleet200 {layout}', run) for layout, run in (d.get('fleet200') or {}).items()]
     missions += [(f'realtime{suffix}', d.get(f'realtime{suffix}')) for suffix in REALTIME_LAYOUTS]
     for name, mission in missions:
@@ -675,18 +681,28 @@ def _where_the_time_goes(d: dict) -> List[str]:
 
 
 def _single_step_split(d: dict) -> List[str]:
-    """The single layout's CPU per step against the messaging floor and the core loop's computation."""
-    floor = (d.get('floor') or {}).get(3)
-    cpu = ((d.get('lockstep_single') or {}).get('cpu') or {}).get('cpu_ms_per_step')
-    core = d.get('core')
-    if not (floor and cpu and core):
-        return []
-    step_ms, compute_ms = sum(cpu.values()), 1e-3 * sum(core['per_step_us'].values())
-    rest_ms = step_ms - floor['cpu_ms_per_step'] - compute_ms
-    return [f'  lockstep_single CPU per step {step_ms:.2f} ms = messaging floor {floor["cpu_ms_per_step"]:.2f} + '
-            f'core computation {compute_ms:.2f} + the rest {rest_ms:.2f} (encode, decode, checks, diagnostics, '
-            'the bag); the floor and the computation alone would give RTF '
-            f'{100.0 / (floor["cpu_ms_per_step"] + compute_ms):.0f}']
+    """The single layout's CPU per step against the core loop's computation and, through DDS, the
+    messaging floor."""
+    floor, core = (d.get('floor') or {}).get(3), d.get('core')
+    lines = []
+    for key in ('lockstep_single_dds', 'lockstep_single'):
+        cpu = ((d.get(key) or {}).get('cpu') or {}).get('cpu_ms_per_step')
+        over_dds = key.endswith('_dds')
+        if not (cpu and core and (floor or not over_dds)):
+            continue
+        step_ms, compute_ms = sum(cpu.values()), 1e-3 * sum(core['per_step_us'].values())
+        if over_dds:
+            rest_ms = step_ms - floor['cpu_ms_per_step'] - compute_ms
+            lines.append(f'  {key} CPU per step {step_ms:.2f} ms = messaging floor {floor["cpu_ms_per_step"]:.2f} + '
+                         f'core computation {compute_ms:.2f} + the rest {rest_ms:.2f} (encode, decode, checks, '
+                         'diagnostics, the bag); the floor and the computation alone would give RTF '
+                         f'{100.0 / (floor["cpu_ms_per_step"] + compute_ms):.0f}')
+        else:
+            lines.append(f'  {key} CPU per step {step_ms:.2f} ms = core computation {compute_ms:.2f} + the rest '
+                         f'{step_ms - compute_ms:.2f} (encode, decode, checks, diagnostics, the bag, the in-process '
+                         'delivery, and /clock and /fleet/status over DDS for fleet_mission); the computation '
+                         f'alone would give RTF {100.0 / compute_ms:.0f}')
+    return lines
 
 
 def _mission_lines(name: str, mission: dict, core: dict) -> List[str]:
@@ -768,6 +784,10 @@ NOTES = {
                       'wrench_cmd): RTF from /clock, and per step the hops odom(t)->mu(t) (supervisor), '
                       'mu(t)->wrench(t) (controller), wrench(t)->odom(t+0.1) (simulator), all as received by the '
                       'probe.',
+    'in_process_speedup': 'lockstep_rtf_single / lockstep_rtf_single_dds: the lockstep phase\'s mission in one '
+                          'fleet_container, with the in-process delivery (the default) and then with '
+                          'mission.in_process_delivery false (every message through Fast DDS inside the process); '
+                          'the two runs back to back, so the machine\'s load is about the same for both.',
     'lockstep_floor_rtf': 'details.floor: bench_tools.lockstep_floor, the lockstep graph of n vehicles (the topics, '
                           'types, QoS, raw publish and take of the single layout, the recorder\'s readers on every '
                           'stream and its progress) in one process on the nodes\' executor, each node only passing '
@@ -958,23 +978,37 @@ class BenchRun:
                 ('' if rtf else '; no RTF')
 
     def lockstep_single(self):
-        """The lockstep phase's mission, recorded, with every node in one fleet_container."""
+        """The lockstep phase's mission, recorded, with every node in one fleet_container: with the
+        in-process delivery (the default) and, right after, without it (everything through DDS)."""
         paper_s = self.cfg['paper_s']
-        single = self.phase('lockstep_single', lambda: run_mission(
-            'paper_lockstep_single', self._paper('paper_lockstep', paper_s), self.work, record=True,
-            probe=False, probe_clock=False, duration_s=paper_s, log=_log, layout='single'))
-        if not single:
+        runs = self.phase('lockstep_single', lambda: {
+            key: run_mission(f'paper_lockstep_{key}', scenario, self.work, record=True, probe=False,
+                             probe_clock=False, duration_s=paper_s, log=_log, layout='single')
+            for key, scenario in (('single', self._paper('paper_lockstep', paper_s)),
+                                  ('single_dds', self._paper_over_dds('paper_lockstep_dds', paper_s)))})
+        if not runs:
             return
-        self.details['lockstep_single'] = single
-        rtf = (single.get('metrics') or {}).get('real_time_factor')
-        if rtf and single['sim_reached_end']:
-            self.res['lockstep_rtf_single'] = rtf
-        if single['exit_code'] != 0 or not rtf:
-            self.errors['lockstep_single'] = f'mission exit {single["exit_code"]} ({single.get("exit_reason")})'
-        elif self.lock and self.lock.get('metrics') and single['metrics'] != {
-                **self.lock['metrics'], 'wall_time_s': single['metrics']['wall_time_s'],
-                'real_time_factor': rtf}:
-            self.errors['lockstep_single'] = 'the single layout gave other metrics than the per-node one'
+        for key, single in runs.items():
+            self.details[f'lockstep_{key}'] = single
+            rtf = (single.get('metrics') or {}).get('real_time_factor')
+            if rtf and single['sim_reached_end']:
+                self.res[f'lockstep_rtf_{key}'] = rtf
+            if single['exit_code'] != 0 or not rtf:
+                self.errors[f'lockstep_{key}'] = f'mission exit {single["exit_code"]} ({single.get("exit_reason")})'
+            elif self.lock and self.lock.get('metrics') and single['metrics'] != {
+                    **self.lock['metrics'], 'wall_time_s': single['metrics']['wall_time_s'],
+                    'real_time_factor': rtf}:
+                self.errors[f'lockstep_{key}'] = 'the single layout gave other metrics than the per-node one'
+        if self.res.get('lockstep_rtf_single') and self.res.get('lockstep_rtf_single_dds'):
+            self.res['in_process_speedup'] = self.res['lockstep_rtf_single'] / self.res['lockstep_rtf_single_dds']
+
+    def _paper_over_dds(self, name: str, duration_s: float) -> Path:
+        """The lockstep paper scenario with mission.in_process_delivery false."""
+        path = self._paper(name, duration_s)
+        data = yaml.safe_load(path.read_text())
+        data['mission']['in_process_delivery'] = False
+        path.write_text(yaml.safe_dump(data, sort_keys=False))
+        return path
 
     def live_view(self):
         live = self.phase('live_view', lambda: run_live_view(self.cfg, self.scen_dir, self.work, self.root, _log))
