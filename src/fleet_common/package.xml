@@ -18,6 +18,7 @@
   <exec_depend>builtin_interfaces</exec_depend>
 
   <test_depend>visualization_msgs</test_depend>
+  <test_depend>rosgraph_msgs</test_depend>
   <test_depend>python3-pytest</test_depend>
 
   <export>

@@ -229,7 +229,8 @@ class FleetSimNode(Node):
         self.held_for_recorder_wall = None    # wall time the open step began to wait for the recorder
         self.recorder_holds = 0               # steps that waited for the recorder (not an error)
         if self.recorder_gate.enabled:
-            self.create_subscription(ClockMsg, '/fleet_recorder/progress', self._on_recorder_progress, PROGRESS_QOS)
+            self.create_subscription(ClockMsg, '/fleet_recorder/progress', self._on_recorder_progress, PROGRESS_QOS,
+                                     raw=True)
 
     # ---------------------------------------------------------------- parameters
     def _array(self, name, default=()):
@@ -376,8 +377,11 @@ class FleetSimNode(Node):
             self.get_logger().info(f'recorder: {msg.data}')
         self.recorder_ready = True
 
-    def _on_recorder_progress(self, msg: ClockMsg):
-        self.recorder_gate.on_progress(msg.clock.sec * NS_PER_S + msg.clock.nanosec)
+    def _on_recorder_progress(self, data: bytes):
+        progress_ns = self.rejections.decoded('/fleet_recorder/progress', cv.clock_from_cdr, data)
+        if progress_ns is None:
+            return
+        self.recorder_gate.on_progress(progress_ns)
         if self.held_for_recorder_wall is not None:
             self._step_lockstep()
 
@@ -533,9 +537,7 @@ class FleetSimNode(Node):
                 self._publish_diagnostics(stamp)
         self.tf_pub.publish(self.tf_encoder.encode(t_ns, eta, q))
         # /clock last: everything else of step k is already published when its clock goes out.
-        clock = ClockMsg()
-        clock.clock = stamp
-        self.clock_pub.publish(clock)
+        self.clock_pub.publish(cv.clock_cdr(t_ns))
         if self.finished and self.time_mode == 'realtime':
             self.get_logger().info(f'end time {t_ns / NS_PER_S:g} s reached; '
                                    + ('exiting' if self.exit_at_end else 'holding the final state'))

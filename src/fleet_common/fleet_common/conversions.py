@@ -32,7 +32,7 @@ from nav_msgs.msg import Odometry
 from fleet_msgs.msg import ObstacleTrack, ObstacleTrackArray
 from rclpy.serialization import deserialize_message, serialize_message
 
-from .cdr import CdrError, StampedEncoder, StampedSequenceEncoder, decode_stamped
+from .cdr import ENCAPSULATION_LE, CdrError, StampedEncoder, StampedSequenceEncoder, decode_stamped
 from .frames import MAP_FRAME, Q_FRD_FLU, Q_MAP_WORLD_NED, WORLD_FRAME, body_frame, body_frame_flu
 
 # Obstacle rows: [x, y, z, vx, vy, vz, radius, avoidance_radius] in world_ned, SI units.
@@ -48,6 +48,25 @@ def stamp_to_ns(stamp: Time) -> int:
 def ns_to_stamp(t_ns: int) -> Time:
     sec, nanosec = divmod(int(t_ns), 1_000_000_000)
     return Time(sec=sec, nanosec=nanosec)
+
+
+_CLOCK = struct.Struct('<4siI')
+
+
+def clock_cdr(t_ns: int) -> bytes:
+    """rosgraph_msgs/Clock at ``t_ns``, serialized (the encapsulation, int32 sec, uint32 nanosec):
+    the simulator sends one per step, and rclpy's serializer costs ~20 us of it."""
+    sec, nanosec = divmod(int(t_ns), 1_000_000_000)
+    return _CLOCK.pack(ENCAPSULATION_LE, sec, nanosec)
+
+
+def clock_from_cdr(data: bytes) -> int:
+    """The time of a serialized rosgraph_msgs/Clock [ns]; CdrError for bytes that are not one."""
+    if len(data) < _CLOCK.size or bytes(data[:2]) not in (b'\x00\x00', b'\x00\x01'):
+        raise CdrError(f'not a plain-CDR rosgraph_msgs/Clock ({len(data)} bytes, encapsulation '
+                       f'{bytes(data[:2]).hex() or "none"})')
+    sec, nanosec = struct.unpack_from('<iI' if data[1] == 1 else '>iI', data, 4)
+    return sec * 1_000_000_000 + nanosec
 
 
 # ------------------------------------------------------------------ odometry

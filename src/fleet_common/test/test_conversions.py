@@ -1,5 +1,6 @@
 """Message <-> array conversions round-trip exactly, with frames and stamps."""
 import math
+import struct
 
 import numpy as np
 import pytest
@@ -80,6 +81,22 @@ from geometry_msgs.msg import AccelStamped, TwistStamped, WrenchStamped  # noqa:
 from nav_msgs.msg import Odometry  # noqa: E402
 
 VEHICLES = ['auv0', 'a', 'vehicle_with_a_long_name_12']
+
+
+@pytest.mark.parametrize('t_ns', [0, 1, 999_999_999, 1_000_000_000, 123_456_789_012, 2**31 * 1_000_000_000 - 1])
+def test_clock_cdr_is_what_rclpy_serializes(t_ns):
+    from rosgraph_msgs.msg import Clock
+    assert cv.clock_cdr(t_ns) == serialize_message(Clock(clock=cv.ns_to_stamp(t_ns)))
+    assert cv.stamp_to_ns(deserialize_message(cv.clock_cdr(t_ns), Clock).clock) == t_ns
+    assert cv.clock_from_cdr(cv.clock_cdr(t_ns)) == t_ns
+
+
+def test_clock_from_cdr_reads_big_endian_and_refuses_what_is_no_clock():
+    assert cv.clock_from_cdr(b'\x00\x00\x00\x00' + struct.pack('>iI', 7, 5)) == 7_000_000_005
+    for data, words in ((b'', '0 bytes, encapsulation none'), (cv.clock_cdr(1)[:11], '11 bytes'),
+                        (b'\x00\x07\x00\x00' + bytes(8), 'encapsulation 0007')):
+        with pytest.raises(CdrError, match=words):
+            cv.clock_from_cdr(data)
 
 
 @pytest.mark.parametrize('vehicle', VEHICLES)

@@ -88,6 +88,7 @@ from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.rosbag2.enums import CompressionFormat, CompressionMode
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
+from fleet_common.conversions import clock_cdr
 from fleet_common.spin import spin_until
 
 from .bag_recovery import RecoveryError, custom_data_record, recover_bag
@@ -619,7 +620,6 @@ class BagRecorder(Node):
         if self._progress is not None:
             from rosgraph_msgs.msg import Clock as ClockMsg
             from fleet_common.qos import PROGRESS_QOS
-            self._progress_msg = ClockMsg()
             self._progress_pub = self.create_publisher(ClockMsg, PROGRESS_TOPIC, PROGRESS_QOS)
         self.output_dir = Path(output_dir)
         self._wanted: Dict[str, Optional[str]] = wanted
@@ -882,9 +882,7 @@ class BagRecorder(Node):
     def _report_progress(self, name: str, stamp_ns: Optional[int]) -> None:
         progress_ns = self._progress.update(name, stamp_ns)
         if progress_ns is not None:
-            stamp = self._progress_msg.clock
-            stamp.sec, stamp.nanosec = divmod(progress_ns, 1_000_000_000)
-            self._progress_pub.publish(self._progress_msg)
+            self._progress_pub.publish(clock_cdr(progress_ns))
 
     def _stream(self, topic: _Topic, data: bytes, log_ns: int) -> None:
         """Hand a written message to the live view; a failing live view is dropped, the bag goes on."""
