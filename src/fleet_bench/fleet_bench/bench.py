@@ -483,7 +483,7 @@ def _probe_outputs(result: dict, probe_file: Path) -> None:
     clock = data.get('clock')
     if clock and clock.get('first') and clock.get('last') and clock['last'][0] > clock['first'][0]:
         (w0, s0), (w1, s1) = clock['first'], clock['last']
-        result['clock'] = {'count': clock['count'], 'sim_span_s': (s1 - s0) * 1e-9,
+        result['clock'] = {'count': clock['count'], 'sim_span_s': (s1 - s0) * 1e-9, 'last_s': s1 * 1e-9,
                            'wall_span_s': (w1 - w0) * 1e-9, 'rtf': (s1 - s0) / (w1 - w0)}
 
 
@@ -1068,8 +1068,9 @@ class BenchRun:
             return
         self.details['fleet50'] = fleet
         # Unrecorded, the mission is stopped once /clock reaches its end: that can come before the
-        # simulator logs the last step answered (its 'end time' line), so the probe's clock counts too.
-        clock_reached_end = 'clock' in fleet and fleet['clock']['sim_span_s'] >= self.cfg['fleet_s'] - 0.1 - 1e-9
+        # simulator logs the last step answered (its 'end time' line), so the probe's clock counts too:
+        # the last stamp it saw (it may have joined after the first ones, with 50 vehicles to discover).
+        clock_reached_end = 'clock' in fleet and fleet['clock']['last_s'] >= self.cfg['fleet_s'] - 0.1 - 1e-9
         if 'clock' in fleet and (fleet['sim_reached_end'] or clock_reached_end):
             self.res['lockstep_rtf_50'] = fleet['clock']['rtf']
         if fleet['exit_code'] != 0 or 'clock' not in fleet:

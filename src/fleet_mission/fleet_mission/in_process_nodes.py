@@ -8,7 +8,8 @@ message travels between two nodes of the process changes.
 
 Which subscriptions the bus serves: raw ones (bytes in, as the suite's nodes and the recorder take
 their streams) that are volatile. A transient-local subscription stays on DDS, which keeps the
-last message for it; a typed one (e.g. rclpy's own ``/clock`` time source) too.
+last message for it; a typed one (e.g. rclpy's own ``/clock`` time source) too. The bus has no
+lock: the nodes publish from the executor's thread, as every node of the suite does.
 """
 from __future__ import annotations
 
