@@ -38,7 +38,7 @@ from __future__ import annotations
 import collections
 import time
 from functools import partial
-from typing import Optional
+from typing import Dict, Optional
 
 import numpy as np
 from rclpy.exceptions import ParameterUninitializedException
@@ -140,6 +140,7 @@ class FleetSimNode(Node):
         self.barrier = LockstepBarrier(self.names)
         self.step_opened_wall = time.monotonic()
         self.last_obstacle_ns = None
+        self.held = None                      # what the last state step has not sent yet (_publish_held)
         self.diag_cadence = diag.Cadence()
         self.finished = False
         self.exit_at_end = config['exit_at_end']
@@ -199,7 +200,6 @@ class FleetSimNode(Node):
             # Sim time reaches a state's stamp at the tick that publishes it: stamp -> tick wall time
             # for the last few states, and stamp -> command received [ms] (first per vehicle and stamp).
             self.tick_wall_of_stamp = collections.OrderedDict()
-            self.held_diagnostics_stamp = None
             self.command_latency_ms = collections.deque(maxlen=100_000)
             # One tick per state period: rcl timers keep absolute deadlines, so states go out on time.
             self.create_timer(self.state_period_ns / NS_PER_S, self._realtime_tick, clock=self.steady_clock)
@@ -447,7 +447,7 @@ class FleetSimNode(Node):
     # ---------------------------------------------------------------- real time
     def _realtime_tick(self):
         now = time.monotonic()
-        self._publish_held_diagnostics()           # a vehicle did not answer the last state in time
+        self._publish_held()                       # a vehicle did not answer the last state in time
         if self.wall_start is None:
             if not self._ready_to_start():
                 return
@@ -464,17 +464,13 @@ class FleetSimNode(Node):
             self._publish_realtime_state(now)
 
     def _after_realtime_answers(self):
-        """Every vehicle answered the last state: now do what the next tick would do before it could
-        publish (integrate the next interval, exact unless a command changes before the tick), and
-        send the diagnostics held back from the tick, so neither delays a state or its answers."""
-        self._publish_held_diagnostics()
+        """Every vehicle answered the last state: now send what the tick held back (truth,
+        diagnostics, /tf, /clock) and do what the next tick would do before it could publish
+        (integrate the next interval, exact unless a command changes before the tick), so neither
+        delays a state or its answers."""
+        self._publish_held()
         if not self.finished:
             self.world.precompute(self.state_period_ns)
-
-    def _publish_held_diagnostics(self):
-        if self.held_diagnostics_stamp is not None:
-            stamp, self.held_diagnostics_stamp = self.held_diagnostics_stamp, None
-            self._publish_diagnostics(stamp)
 
     def _publish_realtime_state(self, tick_wall: float):
         self.tick_wall_of_stamp[self.world.t_ns] = tick_wall
@@ -498,46 +494,29 @@ class FleetSimNode(Node):
     def _publish_state(self):
         world = self.world
         t_ns = world.t_ns
-        stamp = cv.ns_to_stamp(t_ns)
         eta, q, nu, omega = world.odometry_arrays()
         eta_est, q_est, nu_est, omega_est = self.navigation.step(t_ns, eta, q, nu, omega)
-        nu_r, omega_r = world.water_velocity_arrays()
         if self.end_time_ns and t_ns >= self.end_time_ns:
             self.finished = True
         # Real time: the barrier only tells when every answer is in (muted vehicles give none).
         self.barrier.open(t_ns, skip=self.unresponsive if self.time_mode == 'lockstep' else self.muted)
         self.step_opened_wall = time.monotonic()
-        # What the loop waits on goes first; clock, obstacles and diagnostics after. Lockstep:
-        # every odometry first (the supervisor needs all of them before any controller can
-        # answer). Real time: each vehicle's odometry and water velocity together, so its
-        # controller answers at once.
-        live = [i for i, name in enumerate(self.names) if name not in self.muted]
-        odometry = [(self.odom_pubs[i], self.odom_encoders[i].encode(t_ns, eta_est[i], q_est[i], nu_est[i],
-                                                                     omega_est[i])) for i in live]
-        water = [(self.water_pubs[i], self.water_encoders[i].encode(t_ns, nu_r[i], omega_r[i])) for i in live]
-        if self.time_mode == 'realtime':
-            sends = [pair for both in zip(odometry, water) for pair in both]
-        else:
-            sends = odometry + water
-        # Then the truth of every vehicle, muted ones too (nobody in the loop waits for it, like /tf);
-        # ideal navigation: the odometry's own bytes.
-        same = dict(zip(live, (data for _, data in odometry))) if self.navigation.ideal else {}
-        sends += [(self.truth_pubs[i], same.get(i) or self.truth_encoders[i].encode(t_ns, eta[i], q[i], nu[i],
-                                                                                    omega[i]))
-                  for i in range(len(self.names))]
-        for publisher, data in sends:
-            publisher.publish(data)
+        odometry = self._send_loop_inputs(t_ns, eta_est, q_est, nu_est, omega_est)
+        # Then what nobody in the loop waits for: each vehicle's truth (muted ones too; ideal
+        # navigation: the odometry's own bytes), the obstacles, diagnostics, /tf, and /clock last,
+        # when everything else of step k is out. In real time all of it waits for the answers.
+        same = odometry if self.navigation.ideal else {}
+        first = [(self.truth_pubs[i], same.get(i) or self.truth_encoders[i].encode(t_ns, eta[i], q[i], nu[i],
+                                                                                   omega[i]))
+                 for i in range(len(self.names))]
         if self.last_obstacle_ns is None or t_ns - self.last_obstacle_ns >= self.obstacle_period_ns:
             self.last_obstacle_ns = t_ns
-            self.obstacle_pub.publish(cv.array_to_obstacles(t_ns, world.obstacles.ids, world.obstacle_rows()))
-        if self.diag_cadence.due(t_ns, force=self.finished):
-            if self.time_mode == 'realtime' and not self.finished:
-                self.held_diagnostics_stamp = stamp    # sent once the answers are in: _after_realtime_answers
-            else:
-                self._publish_diagnostics(stamp)
-        self.tf_pub.publish(self.tf_encoder.encode(t_ns, eta, q))
-        # /clock last: everything else of step k is already published when its clock goes out.
-        self.clock_pub.publish(cv.clock_cdr(t_ns))
+            first.append((self.obstacle_pub, cv.array_to_obstacles(t_ns, world.obstacles.ids, world.obstacle_rows())))
+        diagnostics = cv.ns_to_stamp(t_ns) if self.diag_cadence.due(t_ns, force=self.finished) else None
+        last = [(self.tf_pub, self.tf_encoder.encode(t_ns, eta, q)), (self.clock_pub, cv.clock_cdr(t_ns))]
+        self.held = (first, diagnostics, last)
+        if self.time_mode == 'lockstep' or self.finished:
+            self._publish_held()
         if self.finished and self.time_mode == 'realtime':
             self.get_logger().info(f'end time {t_ns / NS_PER_S:g} s reached; '
                                    + ('exiting' if self.exit_at_end else 'holding the final state'))
@@ -546,6 +525,34 @@ class FleetSimNode(Node):
             if latency:
                 self.get_logger().info('real time: state stamp -> command received: p50 %.3f ms, p99 %.3f ms '
                                        'over %d commands' % latency)
+
+    def _send_loop_inputs(self, t_ns: int, eta, q, nu, omega) -> Dict[int, bytes]:
+        """What the loop waits on: lockstep, every odometry first (the supervisor needs all of them
+        before any controller can answer); real time, each vehicle's odometry and water velocity
+        together, so its controller answers at once. -> the odometry bytes by vehicle index."""
+        nu_r, omega_r = self.world.water_velocity_arrays()
+        live = [i for i, name in enumerate(self.names) if name not in self.muted]
+        odometry = {i: self.odom_encoders[i].encode(t_ns, eta[i], q[i], nu[i], omega[i]) for i in live}
+        water = {i: self.water_encoders[i].encode(t_ns, nu_r[i], omega_r[i]) for i in live}
+        if self.time_mode == 'realtime':
+            sends = [pair for i in live for pair in ((self.odom_pubs[i], odometry[i]), (self.water_pubs[i], water[i]))]
+        else:
+            sends = [(self.odom_pubs[i], odometry[i]) for i in live] + [(self.water_pubs[i], water[i]) for i in live]
+        for publisher, data in sends:
+            publisher.publish(data)
+        return odometry
+
+    def _publish_held(self):
+        """The truth, diagnostics, /tf and /clock of the last state, if not out yet."""
+        if self.held is None:
+            return
+        (first, diagnostics_stamp, last), self.held = self.held, None
+        for publisher, data in first:
+            publisher.publish(data)
+        if diagnostics_stamp is not None:
+            self._publish_diagnostics(diagnostics_stamp)
+        for publisher, data in last:
+            publisher.publish(data)
 
     def _latency_key_values(self):
         latency = self.command_latency_summary()
