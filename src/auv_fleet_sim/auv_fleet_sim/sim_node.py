@@ -27,8 +27,9 @@ Time modes:
             from a state's stamp (the tick at which sim time reached it) to the receipt of each
             vehicle's command for that stamp is reported in /diagnostics and logged at the end time.
             Once every vehicle has answered a state, the next interval is integrated ahead (taken
-            at the tick only if no command changed since) and the diagnostics due at that state go
-            out: at the tick itself only the state is computed and sent.
+            at the tick only if no command changed since) and the rest of that state goes out (the
+            truth, obstacles, diagnostics, /tf, /clock): at the tick itself only the odometry and
+            water velocities are computed and sent.
 
 Sources (fleet_common.sources): <v>/wrench_cmd is expected from ``expected_publishers.wrench_cmd``
 (the vehicle's controller); another publisher is an ERROR in /diagnostics and one log line.

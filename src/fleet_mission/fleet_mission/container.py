@@ -93,7 +93,8 @@ def _strings(value: Any) -> bool:
 
 def write_manifest(path: Path, nodes: Sequence[Mapping[str, Any]],
                    recorder: Optional[Sequence[str]] = None, in_process: Optional[bool] = None) -> Path:
-    """A manifest file for these node entries (and the recorder's command line, if any)."""
+    """A manifest file for these node entries (and the recorder's command line and the
+    ``in_process`` choice, if given)."""
     data: Dict[str, Any] = {'nodes': [dict(entry) for entry in nodes]}
     if recorder is not None:
         data['recorder'] = list(recorder)
