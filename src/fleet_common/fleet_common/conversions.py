@@ -62,7 +62,7 @@ def clock_cdr(t_ns: int) -> bytes:
 
 def clock_from_cdr(data: bytes) -> int:
     """The time of a serialized rosgraph_msgs/Clock [ns]; CdrError for bytes that are not one."""
-    if len(data) < _CLOCK.size or bytes(data[:2]) not in (b'\x00\x00', b'\x00\x01'):
+    if len(data) < _CLOCK.size or bytes(data[:2]) not in _PLAIN_CDR:
         raise CdrError(f'not a plain-CDR rosgraph_msgs/Clock ({len(data)} bytes, encapsulation '
                        f'{bytes(data[:2]).hex() or "none"})')
     sec, nanosec = struct.unpack_from('<iI' if data[1] == 1 else '>iI', data, 4)

@@ -27,7 +27,6 @@ from __future__ import annotations
 
 import dataclasses
 import os
-import struct
 import sys
 import time
 from pathlib import Path
@@ -206,11 +205,14 @@ class Monitor:
                                           QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE), raw=True)
 
     def _on_clock(self, data: bytes):
-        # rosgraph_msgs/Clock in CDR: 4-byte encapsulation (byte 1: 1 = little endian), int32 sec, uint32 nanosec.
-        if len(data) >= 12:
-            sec, nanosec = struct.unpack_from('<iI' if data[1] == 1 else '>iI', data, 4)
-            self.sim_time_s = sec + nanosec * 1e-9
-            self.timeline.log_time(sec * NS_PER_S + nanosec, time.time_ns(), is_clock=True)
+        from fleet_common.cdr import CdrError
+        from fleet_common.conversions import clock_from_cdr
+        try:
+            t_ns = clock_from_cdr(data)
+        except CdrError:
+            return          # not a Clock: the mission follows the simulator's next one
+        self.sim_time_s = t_ns / NS_PER_S
+        self.timeline.log_time(t_ns, time.time_ns(), is_clock=True)
 
     def _on_status(self, data: bytes):
         self._status_data = data
