@@ -9,6 +9,7 @@ from harness import NOMINAL, make_node, params_file, spin_until
 pytestmark = pytest.mark.ros
 
 DT_NS = 100_000_000
+WARM_UP_START_NS = -20 * 1_000_000_000      # stamps before the tests' first (0)
 
 
 class Feeder:
@@ -42,11 +43,34 @@ class Feeder:
 
     def wait_for_match(self, proc, timeout_s=30):
         """Every publisher and subscription of the test matched with the controller's (DDS matching,
-        not only the graph: a message sent before it would be lost)."""
+        not only the graph: a message sent before it would be lost), then one warm-up answer per
+        vehicle (_warm_up)."""
         pubs = [*self.odom_pub.values(), *self.water_pub.values(), *self.mu_pub.values()]
         ok = spin_until(self.executor, lambda: all(p.get_subscription_count() > 0 for p in pubs) and
                         all(s.get_publisher_count() > 0 for s in self.subs), timeout_s, watch=[proc])
         assert ok, proc.log_tail()
+        for v in self.vehicles:
+            self._warm_up(v, proc)
+
+    def _warm_up(self, v, proc, tries=150):
+        """One answered state before the test's first stamp (0). From here we see our readers match
+        the controller's writers, not its writers match our readers: until they do, its answer is
+        lost (a volatile writer keeps nothing for a reader it has not matched yet). So a state with
+        its mu goes out at new stamps, before 0, until one is answered."""
+        from auv_model.lauv import quat_from_euler
+        state = (np.zeros(3), np.asarray(quat_from_euler(0.0, 0.0, 0.0)).reshape(4), np.array([1.0, 0, 0]),
+                 np.array([1.0, 0, 0]), np.zeros(3))
+        for k in range(tries):
+            t_ns = WARM_UP_START_NS + k * DT_NS
+            self.send_state(v, t_ns, state, mu=np.zeros(3))
+            if spin_until(self.executor, lambda: self.wrenches[v], 1.0, watch=[proc]):
+                break
+        else:
+            raise AssertionError(f'{v}: no warm-up state answered: {proc.log_tail()}')
+        # The answers come in order: once the last state's is in, no warm-up answer is on its way.
+        assert spin_until(self.executor, lambda: t_ns in self.wrenches[v], 10, watch=[proc]), proc.log_tail()
+        self.wrenches[v].clear()
+        self.hand[v].clear()
 
     def set_parameter(self, vehicle, name, value):
         from faults_helpers import set_parameter
