@@ -7,21 +7,29 @@ nu_r it is x2 (what the hand-position controller linearizes), so dx1/dt = x2 + V
 """
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
 from .lauv import rotation_matrices
 
 
+@functools.lru_cache(maxsize=16)          # a process uses one or two hand lengths
+def omega_cross_hand_matrix(h: float) -> np.ndarray:
+    """K (3, 3) with omega @ K = omega x L, L = [h, 0, 0]: h [0, r, -q] (read-only)."""
+    k = np.zeros((3, 3))
+    k[2, 1] = h          # r -> h r in sway
+    k[1, 2] = -h         # q -> -h q in heave
+    k.setflags(write=False)
+    return k
+
+
 def hand_point_and_velocity(R_ned_body, eta_ned, nu_body, omega_body, h: float):
     """(n,3,3), (n,3), (n,3), (n,3), h -> hand position (n,3), hand velocity (n,3), in world_ned."""
     R = np.asarray(R_ned_body, dtype=float)
-    omega = np.asarray(omega_body, dtype=float)
     x1 = np.asarray(eta_ned, dtype=float) + h * R[:, :, 0]
-    # omega x [h, 0, 0] = h [0, r, -q]
-    v_body = np.array(nu_body, dtype=float, order='C')   # einsum's rounding may depend on the layout
-    v_body[:, 1] += h * omega[:, 2]
-    v_body[:, 2] -= h * omega[:, 1]
-    return x1, np.einsum('nij,nj->ni', R, v_body)
+    v_body = np.asarray(nu_body, dtype=float) + np.asarray(omega_body, dtype=float) @ omega_cross_hand_matrix(h)
+    return x1, np.einsum('nij,nj->ni', R, v_body)   # einsum: each row's rounding is the same for any n
 
 
 def body_origin_from_hand(R_ned_body, x1_ned, h: float):
@@ -39,5 +47,4 @@ def unit_quaternions(q_wxyz) -> np.ndarray:
 def hand_points_from_odometry(eta_ned, q_ned_body, nu_body, omega_body, h: float):
     """Hand positions and ground velocities (16) of the fleet from its odometry, as the supervisor
     computes them: the odometry's nu is ground-referenced, so the velocity is dx1/dt."""
-    return hand_point_and_velocity(rotation_matrices(unit_quaternions(q_ned_body)), eta_ned, nu_body,
-                                   omega_body, h)
+    return hand_point_and_velocity(rotation_matrices(q_ned_body), eta_ned, nu_body, omega_body, h)

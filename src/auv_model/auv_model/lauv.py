@@ -122,13 +122,19 @@ def _quat_rate_tensor() -> np.ndarray:
 
 _G_ROT = _rotation_tensor()
 _E_QDOT = _quat_rate_tensor()
+# G with |q|^2 (the trace of q q^T) as a tenth column: one product gives R |q|^2 and |q|^2.
+_G_ROT_NORM = np.hstack([_G_ROT, np.eye(4).reshape(16, 1)])
 
 
 def rotation_matrices(q: np.ndarray) -> np.ndarray:
-    """R_ned_body (n, 3, 3) from quaternions (n, 4) (or (4,) -> (1, 3, 3)). Exactly orthogonal for any q != 0."""
-    q = np.atleast_2d(np.asarray(q, dtype=float))
-    qq = (q[:, :, None] * q[:, None, :]).reshape(q.shape[0], 16)
-    return (qq @ _G_ROT / np.einsum("ni,ni->n", q, q)[:, None]).reshape(q.shape[0], 3, 3)
+    """R_ned_body (n, 3, 3) from quaternions (n, 4) (or (4,) -> (1, 3, 3)). Orthogonal for any q != 0
+    (to rounding): q need not be normalized."""
+    q = np.asarray(q, dtype=float)
+    if q.ndim == 1:
+        q = q[None, :]
+    n = q.shape[0]
+    scaled = (q[:, :, None] * q[:, None, :]).reshape(n, 16) @ _G_ROT_NORM     # [R |q|^2, |q|^2]
+    return (scaled[:, :9] / scaled[:, 9:]).reshape(n, 3, 3)
 
 
 def quat_from_euler(roll, pitch, yaw) -> np.ndarray:
@@ -444,11 +450,12 @@ class LauvModel:
         return R_ned_body[:, 2, :] @ self._G_restoring      # R^T e3 is the third row of R
 
     def _features(self, R_ned_body, nu_r_body, omega_body) -> np.ndarray:
-        zeta = np.hstack([np.atleast_2d(nu_r_body), np.atleast_2d(omega_body)])
+        """[zeta, zeta |zeta|, zeta (x) zeta, R^T e3] (n, 51), the terms _N_MAP weighs."""
+        zeta = np.concatenate((np.atleast_2d(nu_r_body), np.atleast_2d(omega_body)), axis=1)
         n = zeta.shape[0]
         zz = (zeta[:, :, None] * zeta[:, None, :]).reshape(n, 36)
         b = np.asarray(R_ned_body, dtype=float).reshape(-1, 3, 3)[:, 2, :]
-        return np.hstack([zeta, zeta * np.abs(zeta), zz, b])
+        return np.concatenate((zeta, zeta * np.abs(zeta), zz, b), axis=1)
 
     def coriolis_damping_restoring(self, R_ned_body, nu_r_body, omega_body) -> np.ndarray:
         """n(zeta_r, R) = C_RB(zeta_r) zeta_r + C_A(zeta_r) zeta_r + D(zeta_r) zeta_r - lift + g(R), (n, 6).

@@ -171,3 +171,18 @@ def test_derivative_shapes_and_kinetic_energy(model):
     assert model.kinetic_energy(s)[0] == pytest.approx(0.5 * z @ model.M @ z)
     zd = model.zeta_dot(s.R_ned_body(), s.nu_r_body, s.omega_body, [[1.0, 0.0, 0.0]] * 4)
     np.testing.assert_allclose(zd, np.hstack([d.nu_r_dot_body, d.omega_dot_body]), rtol=1e-13, atol=1e-15)
+
+
+def test_rotation_needs_no_unit_quaternion_and_rows_do_not_depend_on_the_batch():
+    """R(q) divides by |q|^2: a scaled quaternion gives the same orthogonal matrix (the controller and
+    the supervisor pass the odometry's q as it comes); one vehicle's R is the same bits alone or in
+    a fleet (a node computes one vehicle, the closed loop and the simulator many)."""
+    rng = np.random.default_rng(5)
+    q = rng.normal(size=(40, 4))
+    unit = q / np.linalg.norm(q, axis=1, keepdims=True)
+    r = rotation_matrices(q * rng.uniform(0.5, 3.0, (40, 1)))
+    np.testing.assert_allclose(r, rotation_matrices(unit), atol=1e-15)
+    np.testing.assert_allclose(np.einsum("nki,nkj->nij", r, r), np.broadcast_to(np.eye(3), r.shape), atol=1e-14)
+    np.testing.assert_allclose(np.linalg.det(r), 1.0, atol=1e-14)
+    for i in (0, 17, 39):
+        assert np.array_equal(rotation_matrices(q[i])[0], rotation_matrices(q)[i])

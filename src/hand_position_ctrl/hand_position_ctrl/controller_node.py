@@ -117,7 +117,6 @@ class HandPositionControllerNode(Node):
         self.failsafe_count = 0
         self.mu_waits_expired = 0  # lockstep answers given without the mu of their stamp (not deterministic)
         self.updates = 0
-        self.saturated_counts = np.zeros(3, int)
         self.diag_cadence = diag.Cadence()
         self.held_diagnostics_ns = None   # real time: due at this answer, sent by the wall timer
         self.wrench_encoder = cv.VectorPairEncoder(self.body_frame)
@@ -312,12 +311,12 @@ class HandPositionControllerNode(Node):
             self.get_logger().info(f'{self.vehicle}: fresh hand acceleration command; leaving failsafe')
         self.in_failsafe = failsafe
         self.updates += 1
-        self.saturated_counts += np.asarray(saturated, dtype=int)
         side_force = (self.B[1, 2] * tau[2], self.B[2, 1] * tau[1])
         self.wrench_pub.publish(self.wrench_encoder.encode(t_ns, *cv.tau_to_wrench_vectors(tau, side_force)))
 
     def _publish_diagnostics(self, t_ns):
         rejected = self.rejections.total
+        saturated = self.controller.stats.saturated_updates
         level = diag.WARN if (self.in_failsafe or rejected) else diag.OK
         message = 'failsafe' if self.in_failsafe else (f'{rejected} rejected messages' if rejected else 'ok')
         status = diag.make_status(
@@ -325,9 +324,9 @@ class HandPositionControllerNode(Node):
                 ('updates', self.updates), ('failsafe', self.in_failsafe),
                 ('failsafe entries', self.failsafe_count),
                 ('lockstep mu waits expired', self.mu_waits_expired),
-                ('thrust saturated', self.saturated_counts[0]),
-                ('pitch moment saturated', self.saturated_counts[1]),
-                ('yaw moment saturated', self.saturated_counts[2]),
+                # the core's counts: a failsafe answer is never saturated
+                ('thrust saturated', saturated[0]), ('pitch moment saturated', saturated[1]),
+                ('yaw moment saturated', saturated[2]),
                 *self.rejections.key_values()])
         trip = [(src.STRICT_TRIP_KEY, f'{self.vehicle} controller in failsafe: {self.source_trip}')] \
             if self.source_trip else []

@@ -29,7 +29,7 @@ from typing import NamedTuple, Optional
 
 import numpy as np
 
-from auv_model.kinematics import hand_point_and_velocity, unit_quaternions
+from auv_model.kinematics import hand_point_and_velocity, omega_cross_hand_matrix
 from auv_model.lauv import ACTUATIONS, LauvModel, rotation_matrices
 
 from .observer import HandAccelerationObserver
@@ -63,14 +63,6 @@ def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return out
 
 
-def _omega_cross_l(omega_body: np.ndarray, h: float) -> np.ndarray:
-    """omega x L for L = [h, 0, 0]: [0, h r, -h q]."""
-    out = np.zeros((omega_body.shape[0], 3))
-    out[:, 1] = h * omega_body[:, 2]
-    out[:, 2] = -h * omega_body[:, 1]
-    return out
-
-
 def _per_vehicle(mu_ned, n: int) -> np.ndarray:
     """mu as (n, 3): one row per vehicle, or one row for all (broadcast only when it is needed)."""
     mu = np.asarray(mu_ned, dtype=float)
@@ -96,8 +88,9 @@ def hand_state(R_ned_body, eta_ned, nu_r_body, omega_body, h: float):
 def hand_acceleration_ned(R_ned_body, nu_r_body, omega_body, nu_r_dot_body, omega_dot_body, h: float):
     """dx2/dt (n, 3) = R (omega x (nu_r + omega x L) + dnu_r/dt + domega/dt x L), for monitoring."""
     R, nu, om = _as_inputs(R_ned_body, nu_r_body, omega_body)
-    s = nu + _omega_cross_l(om, h)
-    body = _cross(om, s) + np.atleast_2d(nu_r_dot_body) + _omega_cross_l(np.atleast_2d(omega_dot_body), h)
+    lever = omega_cross_hand_matrix(h)                 # omega @ lever = omega x L
+    s = nu + om @ lever
+    body = _cross(om, s) + np.atleast_2d(nu_r_dot_body) + np.atleast_2d(omega_dot_body) @ lever
     return np.einsum("nij,nj->ni", R, body)
 
 
@@ -145,6 +138,8 @@ class SaturationStats:
 
     def add(self, tau_raw: np.ndarray, tau: np.ndarray, saturated: np.ndarray) -> None:
         self.updates += tau.shape[0]
+        if not saturated.any():         # nothing clipped: tau is tau_raw, nothing else to count
+            return
         self.saturated_updates += saturated.sum(axis=0)
         self.any_saturated_updates += int(np.count_nonzero(saturated.any(axis=1)))
         self.max_excess = np.maximum(self.max_excess, np.abs(tau_raw - tau).max(axis=0))
@@ -228,6 +223,7 @@ class HandPositionController:
         self.P = P = hand_projection(h)
         self._P_Minv_T = (P @ model.M_inv).T.copy()  # (6, 3): n @ this = (P M^-1 n)^T
         self._A_inv_T = self.A_inv.T.copy()
+        self._omega_cross_hand = omega_cross_hand_matrix(h)
         self.stats = SaturationStats()
         self.last: Optional[CommandDetails] = None
 
@@ -235,7 +231,7 @@ class HandPositionController:
     def prepare(self, R_ned_body, nu_r_body, omega_body) -> PreparedState:
         """Everything of the solve that depends on the state only (see :meth:`solve`)."""
         R, nu, om = _as_inputs(R_ned_body, nu_r_body, omega_body)
-        s = nu + _omega_cross_l(om, self.h)                          # nu_r + omega x L
+        s = nu + om @ self._omega_cross_hand                         # nu_r + omega x L
         n_vec = self.model.coriolis_damping_restoring(R, nu, om)     # n(zeta_r, R), (n, 6)
         return PreparedState(R, nu, om, _cross(om, s), n_vec @ self._P_Minv_T, np.einsum("nij,nj->ni", R, s))
 
@@ -283,6 +279,6 @@ def prepare_from_odometry(controller: 'HandPositionController', eta_ned, q_ned_b
     """What the controller node does when a vehicle's full state (odometry + water velocity) is in:
     the mu-independent part of the solve, and the hand position and ground velocity x1, dx1/dt (16)
     it reports. Arrays are (n, .); x2 comes with the solve (water-relative nu_r)."""
-    R = rotation_matrices(unit_quaternions(q_ned_body))
+    R = rotation_matrices(q_ned_body)           # needs no unit q: it divides by |q|^2
     x1, x1_dot = hand_state(R, eta_ned, nu_body, omega_body, controller.h)
     return controller.prepare(R, nu_r_body, omega_body), x1, x1_dot

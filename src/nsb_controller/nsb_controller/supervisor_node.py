@@ -447,6 +447,7 @@ class NsbSupervisorNode(Node):
         pairs_total = self.n * (self.n - 1) // 2
         self._pair_segments = min(pairs_total, PAIR_SEGMENTS_PER_VEHICLE * self.n)
         self._every_pair = self._pair_segments == pairs_total   # segment k is pair k (np.triu_indices order)
+        self._pair_first = np.triu_indices(self.n, 1)[0]         # a of segment k's pair (a, b), a < b
         if self._pair_segments:
             pairs = self._marker('colav_pairs', 0, Marker.LINE_LIST, (1.0, 0.1, 0.1, 1.0), (0.15, 0, 0))
             pairs.points = [Point() for _ in range(2 * self._pair_segments)]
@@ -498,8 +499,7 @@ class NsbSupervisorNode(Node):
         pairs = np.sort(np.asarray(out.colav_pairs, int).reshape(-1, 2), axis=1) if out is not None \
             else np.zeros((0, 2), int)
         if self._every_pair:                      # segment k: the k-th pair a < b, at p_a when inactive
-            a, b = np.triu_indices(self.n, 1)
-            ends = np.stack((self.p_ned[a], self.p_ned[a]), axis=1)
+            ends = np.repeat(self.p_ned[self._pair_first][:, None, :], 2, axis=1)
             i, j = pairs[:, 0], pairs[:, 1]
             k = i * self.n - i * (i + 1) // 2 + (j - i - 1)
             ends[k, 1] = self.p_ned[j]
