@@ -116,6 +116,60 @@ def test_simulator_rejects_bad_commands_and_keeps_stepping(procs, ros_in_test, t
     assert 1 <= len(warnings) <= sent_bad // 5, f'{len(warnings)} warning lines for {sent_bad} bad messages'
 
 
+def test_simulator_counts_malformed_recorder_progress_and_follows_the_good_one(procs, ros_in_test, tmp_path):
+    """The recorder's /fleet_recorder/progress (rosgraph_msgs/Clock, read as bytes) holds the lockstep
+    clock (recorder_max_lag_steps). Bytes that are not a Clock are counted and logged, and move
+    nothing; a good one lets the clock go on. Here the test plays both controllers and the recorder."""
+    from fleet_common import conversions as cv
+    from fleet_common.qos import COMMAND_QOS, LATCHED_QOS, PROGRESS_QOS, STATE_QOS
+    from geometry_msgs.msg import TwistStamped, WrenchStamped
+    from nav_msgs.msg import Odometry
+    from rosgraph_msgs.msg import Clock
+    from std_msgs.msg import String
+    names, lag = ['auv0', 'auv1'], 2
+    node, executor = make_node(ros_in_test, 'recorder_and_controllers')
+    diagnostics, log = Diagnostics(node), OdomLog()
+    wrench = {v: node.create_publisher(WrenchStamped, f'/{v}/wrench_cmd', COMMAND_QOS) for v in names}
+    progress = node.create_publisher(Clock, '/fleet_recorder/progress', PROGRESS_QOS)
+    follow = {'on': False}       # once on, each state is "recorded" as soon as it is in
+
+    def on_odom(v, msg):
+        log.add(v, msg)
+        t_ns = cv.stamp_to_ns(msg.header.stamp)
+        wrench[v].publish(cv.arrays_to_wrench(v, t_ns, [4.0, 0.0, 0.0]))
+        if follow['on'] and v == names[-1]:
+            progress.publish(cv.clock_cdr(t_ns))
+
+    for v in names:         # the controllers' readers, and the recorder's
+        node.create_subscription(Odometry, f'/{v}/odom', lambda m, v=v: on_odom(v, m), STATE_QOS)
+        for topic, kind in ((f'/{v}/odom', Odometry), (f'/{v}/water_velocity', TwistStamped),
+                            (f'/{v}/ground_truth/odom', Odometry)):
+            node.create_subscription(kind, topic, lambda data: None, STATE_QOS, raw=True)
+    node.create_subscription(Clock, '/clock', lambda data: None, 10, raw=True)
+    ready = node.create_publisher(String, '/fleet_recorder/ready', LATCHED_QOS)
+    ready.publish(String(data='test recorder'))
+    sim = procs.start_node('sim_progress', 'auv_fleet_sim', 'fleet_sim', ['--params-file', str(sim_params(
+        tmp_path, name='sim_progress.yaml', wait_for_recorder=True, recorder_records_tf=False,
+        recorder_max_lag_steps=lag, lockstep_timeout_s=30.0))])
+    last_free_ns = lag * DT_NS                  # the gate lets the first steps out without progress
+    assert spin_until(executor, lambda: all(last_free_ns in log.by_vehicle.get(v, {}) for v in names), 45,
+                      watch=[sim]), sim.log_tail()
+    bad = [b'\x00\x01\x00\x00\x05', b'\x00\x03\x00\x00' + bytes(8)]   # truncated; an XCDR2 header
+    for data in bad:        # one at a time: the progress QoS keeps only the newest message
+        progress.publish(data)
+        spin_until(executor, lambda: False, 0.5)
+    assert max(log.by_vehicle['auv0']) == last_free_ns, 'a malformed progress message moved the clock'
+    follow['on'] = True
+    progress.publish(cv.clock_cdr(last_free_ns))
+    status = 'fleet_sim: inputs'
+    assert spin_until(executor, lambda: diagnostics.rejected(status, '/fleet_recorder/progress') == len(bad)
+                      and max(log.by_vehicle['auv0']) >= 15 * DT_NS, 30, watch=[sim]), \
+        (diagnostics.latest.get(status), sim.log_tail())
+    assert sim.poll() is None, sim.log_tail()
+    assert warning_lines(sim.log_path, 'rejected message on /fleet_recorder/progress')
+    node.destroy_node()
+
+
 # ---------------------------------------------------------------------------------------------- controller
 class ControllerFeeder:
     def __init__(self, context):
