@@ -71,15 +71,30 @@ def parts(g: LauvGeometry = LAUV) -> List[Part]:
     ]
 
 
-def part_poses_ned(vehicle_parts: List[Part], eta_ned: np.ndarray, q_ned_body: np.ndarray):
+@dataclasses.dataclass(frozen=True)
+class PartFrames:
+    """What part_poses_ned needs of a list of parts, made once (part_frames)."""
+
+    offsets_body: np.ndarray       # (parts, 3)
+    q_product: np.ndarray          # (parts, 4, 4): q (x) q_body of part p = q @ q_product[p]
+
+
+def part_frames(vehicle_parts: List[Part]) -> PartFrames:
+    """The parts' offsets, and their rotations as matrices: q (x) p is linear in q, row a of the
+    matrix is e_a (x) p."""
+    unit = np.eye(4)
+    return PartFrames(np.array([part.offset_body for part in vehicle_parts]),
+                      np.array([quat_multiply(unit, np.tile(part.q_body, (4, 1))) for part in vehicle_parts]))
+
+
+def part_poses_ned(vehicle_parts, eta_ned: np.ndarray, q_ned_body: np.ndarray):
     """Where each part of n vehicles is, part by part: (positions (parts * n, 3), q_ned_part
-    (parts * n, 4)), with p = eta + R(q) offset_body and q_ned_part = q (x) q_body."""
-    n = eta_ned.shape[0]
-    offsets = np.array([part.offset_body for part in vehicle_parts])
-    q_parts = np.array([part.q_body for part in vehicle_parts])
-    positions = eta_ned[None] + np.einsum('nij,pj->pni', rotation_matrices(q_ned_body), offsets)
-    q = quat_multiply(np.tile(q_ned_body, (len(vehicle_parts), 1)), np.repeat(q_parts, n, axis=0))
-    return positions.reshape(-1, 3), q
+    (parts * n, 4)), with p = eta + R(q) offset_body and q_ned_part = q (x) q_body.
+    ``vehicle_parts``: the parts, or their part_frames (what a node publishing often keeps)."""
+    frames = vehicle_parts if isinstance(vehicle_parts, PartFrames) else part_frames(vehicle_parts)
+    positions = eta_ned[None] + np.einsum('nij,pj->pni', rotation_matrices(q_ned_body), frames.offsets_body)
+    q = np.einsum('nj,pjk->pnk', q_ned_body, frames.q_product)
+    return positions.reshape(-1, 3), q.reshape(-1, 4)
 
 
 def urdf(g: LauvGeometry = LAUV, name: str = 'lauv') -> str:

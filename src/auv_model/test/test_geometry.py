@@ -4,8 +4,8 @@ import xml.dom.minidom
 
 import numpy as np
 
-from auv_model.geometry import LAUV, Q_Z_TO_X, part_poses_ned, parts, urdf
-from auv_model.lauv import rotation_matrices
+from auv_model.geometry import LAUV, Q_Z_TO_X, part_frames, part_poses_ned, parts, urdf
+from auv_model.lauv import quat_multiply, rotation_matrices
 
 
 def test_parts_span_the_hull_from_tail_to_nose_tip():
@@ -56,3 +56,6 @@ def test_part_poses_are_each_part_moved_with_its_vehicle():
             # the part's frame in the world is the body's, then the part's own rotation
             np.testing.assert_allclose(rotation_matrices(q_parts[5 * k + i])[0],
                                        R @ rotation_matrices(part.q_body)[0], atol=1e-12)
+            np.testing.assert_allclose(q_parts[5 * k + i], quat_multiply(q[i], part.q_body)[0], atol=1e-15)
+    made_once = part_poses_ned(part_frames(vehicle_parts), eta, q)     # what a node keeps
+    assert np.array_equal(made_once[0], positions) and np.array_equal(made_once[1], q_parts)

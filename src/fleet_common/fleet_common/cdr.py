@@ -162,8 +162,14 @@ class CdrWriter:
     fields of one type) at its CDR alignment; :meth:`data` is the serialized message.
     """
 
-    def __init__(self):
-        self._buffer = bytearray(ENCAPSULATION_LE)
+    def __init__(self, prefix: bytes = ENCAPSULATION_LE):
+        """``prefix``: the first fields already written (another writer's ``data()``), e.g. a
+        header and names that never change; :meth:`set_stamp` then writes that header's stamp."""
+        self._buffer = bytearray(prefix)
+
+    def set_stamp(self, t_ns: int) -> None:
+        """The stamp of the header the message begins with (written by :meth:`header`)."""
+        _INT_PAIR['<'].pack_into(self._buffer, _BODY, *divmod(int(t_ns), NS_PER_S))
 
     def _align(self, size: int) -> None:
         pad = (_BODY - len(self._buffer)) % size

@@ -1,6 +1,7 @@
 """/fleet/status and /fleet/path as both supervisors (central and topside) publish them."""
 from __future__ import annotations
 
+import functools
 import math
 from typing import Sequence
 
@@ -19,12 +20,11 @@ def fleet_status(t_ns: int, names: Sequence[str], config, out, p_ned: np.ndarray
     """The status of the update ``out`` (NsbOutput) at t_ns, on the hand points p_ned it used: a
     serialized fleet_msgs/FleetStatus, written field by field in the order of its .msg (building
     the typed message and serializing it cost ~7 % of a 3-vehicle mission's CPU)."""
-    writer = CdrWriter()
-    writer.header(t_ns, cv.WORLD_FRAME)
-    writer.strings(names)
+    writer = CdrWriter(_header_and_names(tuple(names)))
+    writer.set_stamp(t_ns)
     writer.float64s((out.xi, out.xi_dot, *out.barycenter_ned, *config.path.position(out.xi),
                      *out.path_error_path, out.path_error, *out.v_los_ned, out.formation_error))
-    per_vehicle = np.linalg.norm(p_ned - out.desired_positions_ned, axis=1)
+    per_vehicle = tasks.row_norms(p_ned - out.desired_positions_ned)
     writer.float64s(np.where(out.active_mask, per_vehicle, math.nan), sequence=True)
     writer.float64s((tasks.min_pair_distance(p_ned[out.active_mask]), config.d_colav))
     pairs = np.asarray(out.colav_pairs, dtype=int).reshape(-1, 2)
@@ -37,6 +37,15 @@ def fleet_status(t_ns: int, names: Sequence[str], config, out, p_ned: np.ndarray
     writer.octets((int(out.oa_side),), signed=True)
     writer.strings([name for name, s in zip(names, stale) if s])
     writer.uint64(int(rejected))
+    return writer.data()
+
+
+@functools.lru_cache(maxsize=8)
+def _header_and_names(names: tuple) -> bytes:
+    """The start of every FleetStatus of one fleet (stamp 0): the header and the vehicle names."""
+    writer = CdrWriter()
+    writer.header(0, cv.WORLD_FRAME)
+    writer.strings(names)
     return writer.data()
 
 

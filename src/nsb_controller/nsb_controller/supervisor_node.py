@@ -39,7 +39,7 @@ from geometry_msgs.msg import AccelStamped, Point, TwistStamped
 from nav_msgs.msg import Odometry, Path
 from visualization_msgs.msg import Marker, MarkerArray
 
-from auv_model.geometry import part_poses_ned, parts as hull_parts
+from auv_model.geometry import part_frames, part_poses_ned, parts as hull_parts
 from auv_model.kinematics import hand_points_from_odometry
 from fleet_common import conversions as cv
 from fleet_common import diagnostics as diag
@@ -59,6 +59,7 @@ from .parameters import SUPERVISOR_PARAMETERS, mission_config_from_parameters, p
 
 # /fleet/markers: the LAUV to scale (auv_model.geometry) and what the supervisor sees and commands.
 HULL_PARTS = hull_parts()
+HULL_FRAMES = part_frames(HULL_PARTS)
 PART_MARKERS = {'cylinder': Marker.CYLINDER, 'sphere': Marker.SPHERE, 'box': Marker.CUBE}
 PART_COLORS = {'hull': (1.0, 0.75, 0.1, 1.0), 'nose': (0.15, 0.15, 0.15, 1.0), 'fin': (0.25, 0.25, 0.25, 1.0)}
 STALE_RGBA = (0.5, 0.5, 0.5, 1.0)
@@ -476,7 +477,7 @@ class NsbSupervisorNode(Node):
             self._build_markers(len(rows))
         mb, at, index, out = self._markers, self._marker_at, self._marker_index, self.last_output
         mb.set_stamp(t_ns)
-        mb.set_poses(self._hull_pose_index, *part_poses_ned(HULL_PARTS, self.eta_ned, self.q_ned_body))
+        mb.set_poses(self._hull_pose_index, *part_poses_ned(HULL_FRAMES, self.eta_ned, self.q_ned_body))
         mb.set_colors(index['hull', 'color'], np.where(self.stale[:, None], STALE_RGBA, PART_COLORS['hull']))
         mb.set_poses(index['name', 'pose'], self.eta_ned + NAME_OFFSET_NED)
         mb.set_poses(index['hand', 'pose'], self.p_ned)

@@ -41,6 +41,12 @@ def _norm1(A: np.ndarray) -> float:
     return float(np.abs(A).sum(axis=0).max())
 
 
+def row_norms(a: np.ndarray) -> np.ndarray:
+    """||a_i|| per row of (n, k): np.linalg.norm(a, axis=1) to the bit (the same sum of squares and
+    square root), without its overhead (called per update for a few vehicles)."""
+    return np.sqrt((a * a).sum(axis=1))
+
+
 def _well_conditioned_inverse(G: np.ndarray, rtol: float):
     """G^-1 if it exists with cond_1(G) = ||G||_1 ||G^-1||_1 < 1/rtol, else None.
     1x1 and 2x2 (one or two COLAV pairs, the usual sizes) in closed form."""
@@ -220,7 +226,7 @@ def min_pair_distance(p_ned: np.ndarray) -> float:
         slack = 2e-12 * float(sq.max()) + 1e-300
         upper = _upper_triangle(n)
         ii, jj = np.divmod(np.flatnonzero((d2 <= float(d2[upper].min()) + slack) & upper), n)
-    return float(np.min(np.linalg.norm(p_ned[ii] - p_ned[jj], axis=1)))
+    return float(row_norms(p_ned[ii] - p_ned[jj]).min())
 
 
 def _gram_distances(p_ned: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
