@@ -416,8 +416,8 @@ class LauvModel:
 
     def fin_moment_limits(self, u_r) -> np.ndarray:
         """(n, 2) largest |M| and |N| (N m) the fins can make at surge speed u_r (m/s): |M_ds| u^2 delta_max."""
-        u_r = np.atleast_1d(np.asarray(u_r, dtype=float))
-        return (u_r * u_r)[:, None] * self._fin_gain
+        u_r = np.asarray(u_r, dtype=float).reshape(-1, 1)
+        return (u_r * u_r) * self._fin_gain
 
     def fin_angles_from_moments(self, u_r, pitch_moment_nm, yaw_moment_nm, u_min: float = 0.1) -> np.ndarray:
         """(n, 2) [delta_s, delta_r] (rad) giving the moments: M = M_ds u^2 delta_s, N = N_dr u^2 delta_r.
@@ -437,10 +437,12 @@ class LauvModel:
         Returns (tau_clipped (n, 3), saturated (n, 3) bool: the raw value was outside its range).
         """
         tau = np.atleast_2d(np.asarray(tau, dtype=float))
-        lim = self.fin_moment_limits(u_r)
-        clipped = np.empty(tau.shape)
-        clipped[:, 0] = np.minimum(np.maximum(tau[:, 0], 0.0), self.params.thrust_max_n)
-        clipped[:, 1:] = np.minimum(np.maximum(tau[:, 1:], -lim), lim)
+        upper = np.empty(tau.shape)            # [thrust_max, fin limits]; lower [0, -fin limits]
+        upper[:, 0] = self.params.thrust_max_n
+        upper[:, 1:] = self.fin_moment_limits(u_r)
+        lower = -upper
+        lower[:, 0] = 0.0
+        clipped = np.minimum(np.maximum(tau, lower), upper)
         return clipped, clipped != tau
 
     # -- forces ------------------------------------------------------------------------------------

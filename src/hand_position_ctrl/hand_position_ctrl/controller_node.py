@@ -104,6 +104,8 @@ class HandPositionControllerNode(Node):
     def _init_state(self):
         """What the controller keeps between messages: the latest inputs, counters, encoders."""
         self.rejections = diag.RejectionCounter(self.get_logger())
+        self._odometry_problem = partial(val.odometry_problem, self.body_frame)     # the input checks
+        self._water_velocity_problem = partial(val.water_velocity_problem, self.body_frame)
         self.stamp_guards = {topic: val.StampGuard() for topic in ('odom', 'water_velocity', 'hand_accel_cmd')}
         self.odom = None           # (t_ns, eta, q, nu, omega)
         self.water = None          # (t_ns, nu_r, omega)
@@ -168,15 +170,14 @@ class HandPositionControllerNode(Node):
         return fields
 
     def _on_odom(self, data: bytes):
-        fields = self._state_input('odom', cv.odometry_from_cdr, data, partial(val.odometry_problem, self.body_frame))
+        fields = self._state_input('odom', cv.odometry_from_cdr, data, self._odometry_problem)
         if fields:
             t_ns, _, _, eta, q, nu, omega = fields
             self.odom = (t_ns, eta, q, nu, omega)
             self._on_state_part()
 
     def _on_water(self, data: bytes):
-        fields = self._state_input('water_velocity', cv.twist_from_cdr, data,
-                                   partial(val.water_velocity_problem, self.body_frame))
+        fields = self._state_input('water_velocity', cv.twist_from_cdr, data, self._water_velocity_problem)
         if fields:
             t_ns, _, nu_r, omega = fields
             self.water = (t_ns, nu_r, omega)
