@@ -214,7 +214,7 @@ _NO_PAIRS = ColavPairs(i=_read_only(np.zeros(0, int)), j=_read_only(np.zeros(0, 
 
 def min_pair_distance(p_ned: np.ndarray) -> float:
     """The smallest ||p_i - p_j|| over the pairs i < j (inf for fewer than two points), computed
-    exactly (np.linalg.norm of the differences) over the pairs the Gram bound leaves in play for
+    exactly (row_norms of the differences) over the pairs the Gram bound leaves in play for
     a large fleet: those within twice its rounding error of the smallest bound."""
     n = p_ned.shape[0]
     if n < 2:

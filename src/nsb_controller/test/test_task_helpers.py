@@ -19,6 +19,13 @@ def test_matrix_one_norm_is_the_largest_column_sum():
     assert tasks._norm1(A) == np.linalg.norm(A, 1) == 10.5
 
 
+@pytest.mark.parametrize('shape, scale', [((1, 3), 1.0), ((3, 3), 1e3), ((200, 3), 1e-3), ((0, 3), 1.0),
+                                          ((5, 1), 1.0), ((4, 6), 1e150)])
+def test_row_norms_are_numpy_s_to_the_bit(shape, scale):
+    a = np.random.default_rng(2).normal(size=shape) * scale
+    assert np.array_equal(tasks.row_norms(a), np.linalg.norm(a, axis=1))
+
+
 def test_pinv_rows_of_empty_and_single_column_matrices():
     assert tasks.pinv_rows(np.zeros((0, 3))).shape == (3, 0)
     assert tasks.pinv_rows(np.zeros((2, 0))).shape == (0, 2)
