@@ -87,11 +87,10 @@ def part_frames(vehicle_parts: List[Part]) -> PartFrames:
                       np.array([quat_multiply(unit, np.tile(part.q_body, (4, 1))) for part in vehicle_parts]))
 
 
-def part_poses_ned(vehicle_parts, eta_ned: np.ndarray, q_ned_body: np.ndarray):
+def part_poses_ned(frames: PartFrames, eta_ned: np.ndarray, q_ned_body: np.ndarray):
     """Where each part of n vehicles is, part by part: (positions (parts * n, 3), q_ned_part
-    (parts * n, 4)), with p = eta + R(q) offset_body and q_ned_part = q (x) q_body.
-    ``vehicle_parts``: the parts, or their part_frames (what a node publishing often keeps)."""
-    frames = vehicle_parts if isinstance(vehicle_parts, PartFrames) else part_frames(vehicle_parts)
+    (parts * n, 4)), with p = eta + R(q) offset_body and q_ned_part = q (x) q_body; ``frames``
+    are the parts' part_frames (made once by whoever publishes often)."""
     positions = eta_ned[None] + np.einsum('nij,pj->pni', rotation_matrices(q_ned_body), frames.offsets_body)
     q = np.einsum('nj,pjk->pnk', q_ned_body, frames.q_product)
     return positions.reshape(-1, 3), q.reshape(-1, 4)

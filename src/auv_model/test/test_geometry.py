@@ -47,7 +47,7 @@ def test_part_poses_are_each_part_moved_with_its_vehicle():
     eta = rng.normal(size=(5, 3)) * 20.0
     q = rng.normal(size=(5, 4))
     q /= np.linalg.norm(q, axis=1, keepdims=True)
-    positions, q_parts = part_poses_ned(vehicle_parts, eta, q)
+    positions, q_parts = part_poses_ned(part_frames(vehicle_parts), eta, q)
     assert positions.shape == (len(vehicle_parts) * 5, 3) and q_parts.shape == (len(vehicle_parts) * 5, 4)
     for k, part in enumerate(vehicle_parts):
         for i in range(5):
@@ -57,5 +57,3 @@ def test_part_poses_are_each_part_moved_with_its_vehicle():
             np.testing.assert_allclose(rotation_matrices(q_parts[5 * k + i])[0],
                                        R @ rotation_matrices(part.q_body)[0], atol=1e-12)
             np.testing.assert_allclose(q_parts[5 * k + i], quat_multiply(q[i], part.q_body)[0], atol=1e-15)
-    made_once = part_poses_ned(part_frames(vehicle_parts), eta, q)     # what a node keeps
-    assert np.array_equal(made_once[0], positions) and np.array_equal(made_once[1], q_parts)
