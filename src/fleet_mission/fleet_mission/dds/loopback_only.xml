@@ -12,6 +12,7 @@
   first burst otherwise learned of them only at their next periodic announcement, 3 s later
   (a 5 s mission took 9.6-12.0 s of wall time with five, 6.7-7.0 s with twenty).
   Interoperates with nodes started with ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST (ros2 CLI, tools/env.sh).
+  The shared-memory queue of each participant holds 4096 samples (see below).
   Needs Fast DDS >= 2.0 (interfaceWhiteList, SHM descriptor); the Jazzy wheels have 2.14.
 -->
 <dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
@@ -28,6 +29,13 @@
       <transport_descriptor>
         <transport_id>auv_fleet_shm</transport_id>
         <type>SHM</type>
+        <!-- 4096 samples waiting per receiving participant, not Fast DDS's 512: with 200 vehicles
+             over several processes one step sends the recorder ~800 samples at once, the default
+             queue overflowed, and each drop waited for a reliable repair (make bench, fleet200
+             grouped: 0.09-0.10x real time and the 160 s limit hit; 0.41-0.48x with 4096). Costs a
+             few bytes per slot; the segment stays at its default so /dev/shm use does not grow.
+             test_dds_profile.py checks that Fast DDS applies it. -->
+        <port_queue_capacity>4096</port_queue_capacity>
       </transport_descriptor>
     </transport_descriptors>
     <participant profile_name="auv_fleet_loopback_only" is_default_profile="true">
