@@ -31,7 +31,7 @@
         <type>SHM</type>
         <!-- 4096 samples waiting per receiving participant, not Fast DDS's 512: with 200 vehicles
              over several processes one step sends the recorder ~800 samples at once, the default
-             queue overflowed, and each drop waited for a reliable repair (make bench, fleet200
+             queue most likely overflowed, each drop waiting for a reliable repair (make bench, fleet200
              grouped: 0.09-0.10x real time and the 160 s limit hit; 0.41-0.48x with 4096). Costs a
              few bytes per slot; the segment stays at its default so /dev/shm use does not grow.
              test_dds_profile.py checks that Fast DDS applies it. -->
