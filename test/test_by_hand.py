@@ -8,7 +8,7 @@ import time
 
 import pytest
 
-from faults_helpers import scenario_file
+from faults_helpers import PATIENT_LOCKSTEP, scenario_file
 
 pytestmark = pytest.mark.ros
 
@@ -56,7 +56,7 @@ def test_nodes_started_by_hand_run_to_the_end_time_and_exit(tmp_path, procs):
 
 def test_recorded_by_hand_the_report_equals_fleet_mission_run(tmp_path, procs):
     from fleet_analysis.determinism import RUN_SPECIFIC_METRICS
-    scenario = scenario_file(tmp_path, **{'mission.duration_s': 20.0})
+    scenario = scenario_file(tmp_path, **{**PATIENT_LOCKSTEP, 'mission.duration_s': 20.0})
     result = fleet_mission('run', scenario, '--out', tmp_path / 'run', '--quiet')
     assert result.returncode == 0, result.stderr
     hand = tmp_path / 'by_hand'

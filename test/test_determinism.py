@@ -9,7 +9,7 @@ import subprocess
 import pytest
 import yaml
 
-from faults_helpers import scenario_file
+from faults_helpers import PATIENT_LOCKSTEP, scenario_file
 
 pytestmark = pytest.mark.ros
 
@@ -46,7 +46,7 @@ def fly(runs):
 @pytest.fixture(scope='module')
 def missions(tmp_path_factory):
     base = tmp_path_factory.mktemp('determinism')
-    scenario = scenario_file(base, **{'mission.duration_s': DURATION_S})
+    scenario = scenario_file(base, **{**PATIENT_LOCKSTEP, 'mission.duration_s': DURATION_S})
     outs = [base / name for name in ('first', 'second', 'together_a', 'together_b')]
     fly([(scenario, outs[0])])
     fly([(scenario, outs[1])])

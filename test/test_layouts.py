@@ -12,7 +12,7 @@ import subprocess
 import pytest
 import yaml
 
-from faults_helpers import scenario_file
+from faults_helpers import PATIENT_LOCKSTEP, scenario_file
 
 pytestmark = pytest.mark.ros
 
@@ -38,7 +38,8 @@ def fly(scenario, out, *options):
 @pytest.fixture(scope='module')
 def runs(tmp_path_factory):
     base = tmp_path_factory.mktemp('layouts')
-    return {name: fly(scenario_file(base, f'{name}.yaml', **{'mission.duration_s': DURATION_S, **changes}),
+    return {name: fly(scenario_file(base, f'{name}.yaml', **{**PATIENT_LOCKSTEP, 'mission.duration_s': DURATION_S,
+                                                             **changes}),
                       base / name)
             for name, changes in RUNS.items()}
 

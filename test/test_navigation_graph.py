@@ -9,7 +9,7 @@ import subprocess
 import numpy as np
 import pytest
 
-from faults_helpers import scenario_file
+from faults_helpers import PATIENT_LOCKSTEP, scenario_file
 
 pytestmark = pytest.mark.ros
 
@@ -25,7 +25,7 @@ NAVIGATION = {'mode': 'dead_reckoning', 'velocity_noise_mps': 0.02, 'velocity_sc
 def mission(tmp_path_factory):
     from fleet_mission.processes import find_executable
     base = tmp_path_factory.mktemp('navigation')
-    scenario = scenario_file(base, **{'mission.duration_s': DURATION_S, 'seed': 3,
+    scenario = scenario_file(base, **{**PATIENT_LOCKSTEP, 'mission.duration_s': DURATION_S, 'seed': 3,
                                       **{f'navigation.{k}': v for k, v in NAVIGATION.items()}})
     out = base / 'run'
     done = subprocess.run([find_executable('fleet_mission', 'fleet_mission'), 'run', str(scenario), '--out', str(out),

@@ -22,7 +22,7 @@ import time
 
 import pytest
 
-from faults_helpers import finish, fleet_mission_popen, scenario_file
+from faults_helpers import PATIENT_LOCKSTEP, finish, fleet_mission_popen, scenario_file
 
 pytestmark = pytest.mark.ros
 
@@ -140,7 +140,7 @@ def test_a_fleet_split_over_a_veth_flies_the_single_host_mission_bit_for_bit(tmp
     from fleet_analysis.determinism import RUN_SPECIFIC_METRICS, first_difference, recorded_streams
     from fleet_mission.params_files import write_params_files
     from fleet_scenario import scenario as scn
-    scenario = scenario_file(tmp_path, **{'mission.duration_s': DURATION_S})
+    scenario = scenario_file(tmp_path, **{**PATIENT_LOCKSTEP, 'mission.duration_s': DURATION_S})
     single = fleet_mission_popen(scenario, tmp_path / 'single')
     stdout, stderr = finish(single, 300)
     assert single.returncode == 0, stdout + stderr
