@@ -20,7 +20,7 @@ from pathlib import Path
 import pytest
 import yaml
 
-from faults_helpers import paper_data
+from faults_helpers import PATIENT_LOCKSTEP, paper_data
 
 pytestmark = pytest.mark.ros
 
@@ -31,7 +31,7 @@ TIMEOUT_S = 420
 def campaign_file(folder: Path, name: str, grid: dict) -> Path:
     path = folder / f'{name}.yaml'
     path.write_text(yaml.safe_dump({
-        'name': name, 'base': paper_data(**{'mission.duration_s': DURATION_S}), 'grid': grid,
+        'name': name, 'base': paper_data(**{**PATIENT_LOCKSTEP, 'mission.duration_s': DURATION_S}), 'grid': grid,
         'success': {'min_inter_vehicle_distance_m': '>= 9'}}, sort_keys=False))
     return path
 
