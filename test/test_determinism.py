@@ -96,13 +96,14 @@ def test_graph_states_equal_the_ros_free_closed_loop_bit_for_bit(missions):
 def test_a_barrier_timeout_makes_the_run_not_deterministic_and_says_who(tmp_path):
     """A controller frozen (SIGSTOP) longer than lockstep_timeout_s: the simulator gives up on it,
     the mission goes on, and metrics.json and the summary say the run is not deterministic.
-    (1.5 s, not less: with 0.3 s a loaded CI machine once stalled the whole graph that long, and
-    the run rightly named all three vehicles, so the test could not say who was frozen.)"""
+    (3.5 s: above the controllers' default mu_wait_s, which it must exceed; and with 0.3 s a loaded
+    CI machine once stalled the whole graph that long, and the run rightly named all three vehicles,
+    so the test could not say who was frozen.)"""
     import os
     import signal
     import time
     from faults_helpers import child_pid_with_arg, finish
-    scenario = scenario_file(tmp_path, **{'mission.duration_s': 20.0, 'simulation.lockstep_timeout_s': 1.5})
+    scenario = scenario_file(tmp_path, **{'mission.duration_s': 20.0, 'simulation.lockstep_timeout_s': 3.5})
     out = tmp_path / 'run'
     proc, sim_log = start_and_wait_for_the_clock(scenario, out, '--seed', '7')
     deadline = time.monotonic() + 120

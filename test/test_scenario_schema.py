@@ -305,6 +305,32 @@ def test_turning_in_process_delivery_off_needs_the_single_layout():
     assert scn.validate(base_data(), PAPER).data['mission']['in_process_delivery'] is True
 
 
+WAITS = (('supervisor', 'lockstep_wait_s'), ('controller', 'mu_wait_s'), ('simulation', 'lockstep_timeout_s'))
+
+
+@pytest.mark.parametrize('waits, comms, time_mode, refused', [
+    ((2.0, 3.0, 5.0), 'ideal', 'lockstep', None),                  # the defaults
+    ((0.2, 0.35, 0.5), 'ideal', 'lockstep', None),
+    ((3.0, 3.0, 5.0), 'ideal', 'lockstep', 'controller.mu_wait_s'),      # equal is not longer
+    ((2.0, 3.0, 2.5), 'ideal', 'lockstep', 'simulation.lockstep_timeout_s'),
+    ((6.0, 3.0, 5.0), 'ideal', 'lockstep', 'controller.mu_wait_s'),
+    ((6.0, 3.0, 5.0), 'acoustic', 'lockstep', None),               # the link sends mu, not the supervisor
+    ((2.0, 3.0, 2.5), 'acoustic', 'lockstep', 'simulation.lockstep_timeout_s'),
+    ((6.0, 3.0, 1.0), 'ideal', 'realtime', None),                  # nothing waits in real time
+])
+def test_each_lockstep_wait_is_longer_than_the_one_it_waits_on(waits, comms, time_mode, refused):
+    data = with_value(base_data(), ('simulation', 'time_mode'), time_mode)
+    if comms == 'acoustic':
+        data = yaml.safe_load((PAPER.parent / 'paper_spiral_acoustic.yaml').read_text())
+        data['vehicles']['model'] = base_data()['vehicles']['model']
+    for path, value in zip(WAITS, waits):
+        data = with_value(data, path, value)
+    if refused is None:
+        scn.validate(data, PAPER)
+    else:
+        assert 'must be longer than' in expect_error(data, refused)
+
+
 @pytest.mark.parametrize('overrides, field, value', [
     ({'mission.process_layout': 'single'}, ('mission', 'process_layout'), 'single'),
     ({'mission.record_profile': 'states'}, ('mission', 'record_profile'), 'states'),

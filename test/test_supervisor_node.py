@@ -214,6 +214,33 @@ def test_vehicle_whose_odometry_stops_is_flagged_and_others_commanded(procs, ros
     assert 'auv1: no odometry' in log and 'rejoining' in log
 
 
+def test_a_silent_vehicle_is_waited_for_once_per_outage(procs, ros_in_test, tmp_path):
+    """lockstep_wait_s is spent once when a vehicle falls silent, not at every step until it is stale;
+    once its odometry is back it is waited for again. (Bounds at half and twice the wait: a loaded
+    machine delays a message by far less, and the old behaviour took five waits for five steps.)"""
+    import time
+    wait_s = 3.0
+    proc = procs.start_node('sup', 'nsb_controller', 'nsb_supervisor', ['--params-file', str(
+        supervisor_params(tmp_path, lockstep_wait_s=wait_s, state_timeout_s=5.0))])
+    fleet = Fleet(ros_in_test)
+    assert spin_until(fleet.executor, lambda: fleet.matched(obstacles=False), 30, watch=[proc])
+
+    def step(k, vehicles=NAMES):
+        start = time.monotonic()
+        fleet.publish(k, vehicles)
+        assert spin_until(fleet.executor, lambda: all(k * DT_NS in fleet.mu[v] for v in NAMES), 4 * wait_s,
+                          watch=[proc]), proc.log_tail()
+        return time.monotonic() - start
+
+    for k in range(3):
+        step(k)
+    silent = [step(k, ['auv0', 'auv2']) for k in range(3, 8)]       # auv1 falls silent (not stale yet)
+    assert silent[0] >= wait_s and sum(silent) < 2 * wait_s, silent
+    step(8)                                                          # auv1 is heard from again
+    assert step(9, ['auv0', 'auv2']) >= wait_s                        # a new outage: a new wait
+    assert not any(fleet.status[k * DT_NS].stale_vehicles for k in range(10) if k * DT_NS in fleet.status)
+
+
 @pytest.mark.parametrize('name,value,expect', [
     ('gains.lambda_p2', -0.25, 'gains.lambda_p2'),
     ('formation.offsets_path', [0.0, 10.0, 5.0, 0.0, -10.0, 5.0, 0.0, 0.0, 0.0], 'sum to zero'),

@@ -36,7 +36,7 @@ supervisor:
   # A step of 200 vehicles takes ~0.3 s of wall time on 2 cores and a node may see its input
   # seconds late in a burst: the lockstep waits are long, so that none expires (a wait that expires
   # makes the mission depend on timing: metrics.json deterministic false); they cost nothing otherwise.
-  lockstep_wait_s: 10.0
+  lockstep_wait_s: 5.0
 controller:
   mu_wait_s: 10.0
 simulation:

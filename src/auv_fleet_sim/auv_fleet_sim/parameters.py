@@ -31,7 +31,8 @@ SIMULATOR_PARAMETERS: List[ParameterSpec] = [
               'physics steps', 0.5, 200.0, unit='Hz'),
     _start_up('time_mode', 'lockstep', "'lockstep': each step waits for every vehicle's command; "
               "'realtime': paced by the wall clock", choices=TIME_MODES),
-    ParameterSpec('lockstep_timeout_s', 2.0, 'wall time to wait for a missing command', 0.05, 60.0, unit='s'),
+    ParameterSpec('lockstep_timeout_s', 5.0, 'wall time to wait for a missing command (once per outage: a '
+                  'controller waited for in vain is not waited for again until it answers)', 0.05, 60.0, unit='s'),
     _start_up('startup_delay_s', 0.5, 'lockstep: wall time between checks of the links before the first state',
               *_POSITIVE, unit='s'),
     _start_up('startup_timeout_s', 30.0, 'start the clock anyway after this wall time without every link matched',

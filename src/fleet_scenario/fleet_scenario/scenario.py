@@ -613,6 +613,7 @@ def validate(data: Any, source: Optional[Path] = None) -> Scenario:
         _check_obstacle_rules(checked['environment']['obstacles'], problems)
     _check_rates(checked, problems)
     _check_layout(checked, problems)
+    _check_lockstep_waits(checked, problems)
     _check_comms(checked, problems)
     # The rules below need a complete scenario.
     problems.raise_if_any()
@@ -644,6 +645,25 @@ def _check_layout(checked: Mapping[str, Any], problems: _Problems) -> None:
         with problems.collect():
             _fail('mission.in_process_delivery', 'only the single layout delivers in process; false needs '
                   f"mission.process_layout: single (it is {layout!r})")
+
+
+def _check_lockstep_waits(checked: Mapping[str, Any], problems: _Problems) -> None:
+    """In lockstep each node waits for the one before it: the supervisor for the states, a controller
+    for the supervisor's mu, the simulator for the controllers' commands. A wait no longer than the one
+    it waits on gives up on a node that is itself still waiting, and the run depends on timing."""
+    if not problems.ok('simulation', 'controller', 'supervisor', 'comms.mode'):
+        return
+    if checked['simulation']['time_mode'] != 'lockstep':
+        return
+    chain = [('controller.mu_wait_s', checked['controller']['mu_wait_s']),
+             ('simulation.lockstep_timeout_s', checked['simulation']['lockstep_timeout_s'])]
+    if checked['comms']['mode'] == 'ideal':      # (over the acoustic link the link sends mu, not the supervisor)
+        chain.insert(0, ('supervisor.lockstep_wait_s', checked['supervisor']['lockstep_wait_s']))
+    for (before, wait_before), (field, wait) in zip(chain, chain[1:]):
+        if wait <= wait_before:
+            with problems.collect():
+                _fail(field, f'{wait:g} s must be longer than {before} ({wait_before:g} s), the wait it '
+                      'waits on in lockstep')
 
 
 def plan_steps(checked: Mapping[str, Any]) -> int:

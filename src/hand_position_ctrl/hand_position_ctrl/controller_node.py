@@ -9,7 +9,8 @@ Publishes: wrench_cmd (WrenchStamped, body FRD), hand_state (fleet_msgs/HandStat
 /diagnostics.
 
 In lockstep (default) it answers each state stamped t with the command for t: it waits for
-mu stamped t, and after ``mu_wait_s`` of wall time answers with the held mu. In realtime it
+mu stamped t, and after ``mu_wait_s`` of wall time answers with the held mu; until a mu comes
+again it answers the next states at once (one wait per outage, not per step). In realtime it
 answers each state at once with the latest mu. If mu is older than ``mu_timeout_s`` (by
 stamps) it commands the failsafe output (zero moments, ``failsafe_thrust_n``) and reports it;
 it resumes as soon as fresh mu arrives.
@@ -117,7 +118,7 @@ class HandPositionControllerNode(Node):
         self.in_failsafe = False
         self.mu_absent = False
         self.failsafe_count = 0
-        self.mu_waits_expired = 0  # lockstep answers given without the mu of their stamp (not deterministic)
+        self.mu_waits_expired = 0  # lockstep waits for mu that expired (then answers lack their mu: not deterministic)
         self.updates = 0
         self.diag_cadence = diag.Cadence()
         self.held_diagnostics_ns = None   # real time: due at this answer, sent by the wall timer
@@ -230,11 +231,9 @@ class HandPositionControllerNode(Node):
         self.state_arrival_wall = self.last_state_wall = time.monotonic()
         # Do the mu-independent part of the solve now: when mu comes, little is left to do.
         self._prepared_state(t_ns)
-        mu_fresh = self.mu is not None and t_ns - self.mu[0] <= self.mu_timeout_ns
-        if (not self.lockstep or (self.mu is not None and self.mu[0] == t_ns) or (self.mu_absent and not mu_fresh)
-                or self.source_trip):
-            # realtime; or mu for this stamp is here; or the supervisor is known to be gone (or mu
-            # is not trusted any more) and waiting would only slow the simulator down: answer now.
+        if not self.lockstep or (self.mu is not None and self.mu[0] == t_ns) or self.mu_absent or self.source_trip:
+            # realtime; or mu for this stamp is here; or a wait for mu expired and no mu came since
+            # (or mu is not trusted any more): waiting again would only slow the simulator down.
             self._answer(t_ns)
 
     def _on_wall_timer(self):
@@ -246,9 +245,9 @@ class HandPositionControllerNode(Node):
         if (self.lockstep and t_ns is not None and t_ns != self.answered_ns
                 and now - self.state_arrival_wall >= self.mu_wait_s):
             # mu for this stamp did not come: held mu, or failsafe if stale. In lockstep the
-            # first state is waited for (deterministic start); once mu is stale after a wait,
-            # later states are answered at once until mu comes back.
-            self.mu_absent = self.mu is None or t_ns - self.mu[0] > self.mu_timeout_ns
+            # first state is waited for (deterministic start); after a wait, later states are
+            # answered at once until a mu comes (one wait per outage).
+            self.mu_absent = True
             self.mu_waits_expired += 1
             self.diag_cadence.extra = True     # this answer's diagnostics carry the count (and so the bag)
             self._answer(t_ns)

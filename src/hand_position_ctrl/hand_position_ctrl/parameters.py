@@ -23,7 +23,8 @@ CONTROLLER_PARAMETERS: List[ParameterSpec] = [
     _start_up('time_mode', 'lockstep', "'lockstep': answer each state with the command for its stamp; "
               "'realtime': answer at once with the latest mu", choices=TIME_MODES),
     ParameterSpec('mu_timeout_s', 1.0, 'mu older than this (by stamps) -> failsafe', 0.01, 60.0, unit='s'),
-    ParameterSpec('mu_wait_s', 0.5, 'lockstep: wall time to wait for mu of the current stamp', 0.001, 10.0,
+    ParameterSpec('mu_wait_s', 3.0, 'lockstep: wall time to wait for mu of the current stamp (once per outage: '
+                  'after a wait the next states are answered at once until a mu comes)', 0.001, 10.0,
                   unit='s'),
     ParameterSpec('state_timeout_s', 1.0, 'realtime: no state for this long (wall) -> failsafe', 0.01, 60.0,
                   unit='s'),

@@ -40,7 +40,9 @@ SUPERVISOR_PARAMETERS: List[ParameterSpec] = [
     ParameterSpec('rate_hz', 10.0, 'supervisor update rate (by state stamps)', 0.1, 200.0, unit='Hz'),
     ParameterSpec('state_timeout_s', 1.0, 'a vehicle whose odometry is older than this is stale', 0.01, 60.0,
                   unit='s'),
-    ParameterSpec('lockstep_wait_s', 0.3, 'wall time to wait for missing odometry of a step', 0.001, 10.0, unit='s'),
+    ParameterSpec('lockstep_wait_s', 2.0, 'wall time to wait for missing odometry of a step (once per outage: a '
+                  'vehicle waited for in vain is not waited for again until its odometry comes)', 0.001, 10.0,
+                  unit='s'),
     _start_up('time_mode', 'lockstep', "'lockstep': update as soon as a step's odometry is in (every step waits "
               "for it); 'realtime': realtime_update_delay_s later", choices=TIME_MODES),
     ParameterSpec('realtime_update_delay_s', 0.01, "realtime: wall time from a step's last odometry to the update. "

@@ -11,7 +11,8 @@ COLAV pairs while active; the path) and /diagnostics.
 
 Updates are driven by state stamps: when every non-stale vehicle's odometry for stamp t is
 in (or ``lockstep_wait_s`` of wall time has passed), it computes mu from the states at t and
-stamps it t, so the hand-position controllers can answer the simulator in lockstep. In real time
+stamps it t (a vehicle waited for in vain is not waited for again until its odometry comes: one
+wait per outage), so the hand-position controllers can answer the simulator in lockstep. In real time
 (``time_mode``) the controllers answer with the latest mu, and the update comes
 ``realtime_update_delay_s`` later, after their answers on a shared machine. Between
 updates at ``rate_hz`` it re-sends the held mu with the newer stamp (zero-order hold).
@@ -114,6 +115,7 @@ class NsbSupervisorNode(Node):
         self.obstacle_stamp_guard = val.StampGuard()
         # Latest accepted state per vehicle: stamp, hand position, ground hand velocity.
         self.stamp_ns = np.full(self.n, -1, dtype=np.int64)
+        self.unheard = np.zeros(self.n, bool)    # waited for in vain, no complete state since: no more waits
         self.p_ned = np.zeros((self.n, 3))       # hand positions and velocities (ground-referenced)
         self.v_ned = np.zeros((self.n, 3))
         # The latest odometry per vehicle; hand points are computed for the whole fleet at once.
@@ -143,7 +145,7 @@ class NsbSupervisorNode(Node):
         self._marker_obstacles = 0
         self.updates = 0
         self.diag_cadence = diag.Cadence()
-        self.state_waits_expired = 0   # updates made without every vehicle's state of the stamp
+        self.state_waits_expired = 0   # waits that expired: updates made without every vehicle's state
         self.mu_encoders = [cv.VectorPairEncoder(cv.WORLD_FRAME) for _ in self.names]
         self.body_frames = {name: cv.body_frame(name) for name in self.names}
 
@@ -245,6 +247,7 @@ class NsbSupervisorNode(Node):
             self._reset_clock(vehicle, stamp[1])
         self.eta_ned[i], self.q_ned_body[i], self.nu_body[i], self.omega_body[i] = eta, q, nu, omega
         self.stamp_ns[i] = t_ns
+        self._heard_from(i)
         if self.pending_ns is None or t_ns > self.pending_ns:
             self.pending_ns = t_ns
             self.pending_since = time.monotonic()
@@ -261,7 +264,13 @@ class NsbSupervisorNode(Node):
         t_ns, _, nu_r, omega = fields
         self.nu_water_body[i], self.omega_water_body[i] = nu_r, omega
         self.water_stamp_ns[i] = t_ns
+        self._heard_from(i)
         self._maybe_update(waited=False)
+
+    def _heard_from(self, i: int):
+        """Vehicle i's state is complete again (odometry, and water velocity if used, of one stamp)."""
+        if not self.relative or self.water_stamp_ns[i] == self.stamp_ns[i]:
+            self.unheard[i] = False
 
     def _on_unexpected_publishers(self, topic: str, nodes):
         expected = ', '.join(sorted(self.sources.expected[topic]))
@@ -274,6 +283,7 @@ class NsbSupervisorNode(Node):
             guard.last_ns = None
         self.stamp_ns[:] = -1
         self.water_stamp_ns[:] = -1
+        self.unheard[:] = False
         self.pending_ns = self.last_update_ns = self.last_sent_ns = self.held_ns = None
         self.last_markers_ns = None
         self.diag_cadence.restart()
@@ -335,13 +345,14 @@ class NsbSupervisorNode(Node):
             fresh &= self.water_stamp_ns == t_ns
         never_seen = self.stamp_ns < 0
         too_old = ~never_seen & (t_ns - self.stamp_ns > self.state_timeout_ns)
-        waiting_for = ~fresh & ~too_old          # includes vehicles not heard from yet
+        waiting_for = ~fresh & ~too_old & ~self.unheard     # includes vehicles not heard from yet
         stale = too_old | never_seen
         if np.any(waiting_for) and not (waited and time.monotonic() - self.pending_since >= self.lockstep_wait_s):
             return
         if self._update_held(t_ns):
             return
         if np.any(waiting_for):
+            self.unheard |= waiting_for        # one wait per outage: not again until they are heard from
             self.state_waits_expired += 1
             self.diag_cadence.extra = True     # this update's diagnostics carry the count (and so the bag)
         self._update(t_ns, stale)
