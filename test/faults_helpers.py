@@ -20,10 +20,15 @@ DELETE = object()
 #: Lockstep waits that no stall of a shared machine outlasts, for the tests that judge a run by its
 #: bits: a wait that expires makes the run depend on timing (docs/DESIGN.md 1.5). The defaults were
 #: 0.3 / 0.5 / 2 s when one expired in a fault-free run on a loaded 2-core VM; they are 2 / 3 / 5 s now,
-#: and these are longer still. They cost nothing unless something fails. The nodes' order is kept: the supervisor gives up first, then the controllers,
-#: then the simulator.
+#: and these are longer still. They cost nothing unless something fails. The nodes' order is kept:
+#: the supervisor gives up first, then the controllers, then the simulator.
 PATIENT_LOCKSTEP = {'supervisor.lockstep_wait_s': 5.0, 'controller.mu_wait_s': 7.5,
                     'simulation.lockstep_timeout_s': 10.0}
+#: Short lockstep waits, in the same order, for the fault tests that time an outage in wall time: the
+#: simulator's first wait for a muted vehicle's command (once per outage) then stops sim time for
+#: 0.5 s, not the default 5 s.
+QUICK_LOCKSTEP = {'supervisor.lockstep_wait_s': 0.2, 'controller.mu_wait_s': 0.35,
+                  'simulation.lockstep_timeout_s': 0.5}
 
 
 # ------------------------------------------------------------------------------------------ parameters

@@ -24,8 +24,8 @@ import time
 import numpy as np
 import pytest
 
-from faults_helpers import (Graph, MissionDomain, child_pid_with_arg, finish, fleet_mission_popen, mission_json,
-                            read_bag, scenario_file, set_parameter, stamp_s)
+from faults_helpers import (QUICK_LOCKSTEP, Graph, MissionDomain, child_pid_with_arg, finish, fleet_mission_popen,
+                            mission_json, read_bag, scenario_file, set_parameter, stamp_s)
 from harness import make_node, spin_until
 
 pytestmark = pytest.mark.ros
@@ -49,7 +49,8 @@ def test_muted_odometry_flags_the_vehicle_stale_and_the_mission_completes(ros_do
     from rosgraph_msgs.msg import Clock
     from fleet_msgs.msg import FleetStatus
     duration = 120.0
-    scenario = scenario_file(tmp_path, **{'mission.duration_s': duration, 'supervisor.state_timeout_s': 0.3})
+    scenario = scenario_file(tmp_path, **{'mission.duration_s': duration, 'supervisor.state_timeout_s': 0.3,
+                                          **QUICK_LOCKSTEP})
     out = tmp_path / 'run'
     domain = MissionDomain(ros_domain, tmp_path / 'locks')
     node, executor = make_node(ros_in_test, 'fault_injector')
@@ -170,7 +171,7 @@ def test_killed_supervisor_sends_controllers_to_failsafe_and_the_sim_keeps_stepp
 def test_restarted_simulator_is_accepted_on_its_new_clock(procs, ros_in_test, tmp_path):
     from fleet_common.qos import STATE_QOS
     from nav_msgs.msg import Odometry
-    graph = Graph(procs, ros_in_test, tmp_path, **{'mission.duration_s': 200.0})
+    graph = Graph(procs, ros_in_test, tmp_path, **{'mission.duration_s': 200.0, **QUICK_LOCKSTEP})
     odom = []       # (wall time it was published (DDS source time), stamp)
     graph.node.create_subscription(Odometry, '/auv0/odom', lambda m, info: odom.append(
         (info['source_timestamp'], stamp_s(m))), STATE_QOS)
@@ -227,7 +228,7 @@ def test_restarted_simulator_is_accepted_on_its_new_clock(procs, ros_in_test, tm
 
 # ---------------------------------------------------------------------------------------------- d
 def test_killed_controller_is_reported_by_the_simulator_which_keeps_going(procs, ros_in_test, tmp_path):
-    graph = Graph(procs, ros_in_test, tmp_path, **{'mission.duration_s': 200.0})
+    graph = Graph(procs, ros_in_test, tmp_path, **{'mission.duration_s': 200.0, **QUICK_LOCKSTEP})
     graph.start()
     assert graph.run_for(3.0), graph.dead()
     victim = graph.controllers['auv1']
