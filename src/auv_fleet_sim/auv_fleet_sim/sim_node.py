@@ -325,7 +325,7 @@ class FleetSimNode(Node):
         if self.time_mode == 'realtime' and stamp_ns != self.last_command_ns[name]:
             self._record_command_latency(stamp_ns)
         self.last_command_ns[name] = stamp_ns
-        self.world.set_command(index, cv.tau_from_wrench(force, torque))
+        self.world.hold_command(index, cv.tau_from_wrench(force, torque))
         if self.barrier.arrive(name, stamp_ns) and self.barrier.complete:
             if self.time_mode == 'lockstep':
                 self._step_lockstep()

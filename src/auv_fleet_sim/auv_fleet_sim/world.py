@@ -83,10 +83,28 @@ class FleetWorld:
         self.actuation = actuation
         self.t_ns = 0
         n = state.n
-        self.tau = np.zeros((n, 3))          # held command, already clipped
-        self.saturated = np.zeros((n, 3), bool)
-        self.stats = ActuatorStats.zeros(n)
+        self._tau = np.zeros((n, 3))         # held command, clipped (read it as .tau)
+        self._saturated = np.zeros((n, 3), bool)
+        self._stats = ActuatorStats.zeros(n)
+        self._raw = np.zeros((n, 3))         # commands held but not clipped yet (hold_command)
+        self._unclipped = np.zeros(n, bool)
         self._ahead = None                   # (from state, inputs key, state): see precompute()
+
+    # What is read of the commands: each clips the commands held since the last read first.
+    @property
+    def tau(self) -> np.ndarray:
+        self._clip_held()
+        return self._tau
+
+    @property
+    def saturated(self) -> np.ndarray:
+        self._clip_held()
+        return self._saturated
+
+    @property
+    def stats(self) -> ActuatorStats:
+        self._clip_held()
+        return self._stats
 
     @property
     def n(self) -> int:
@@ -98,16 +116,30 @@ class FleetWorld:
 
     def set_command(self, index: int, tau_raw) -> np.ndarray:
         """Clip one vehicle's command to its actuator limits now and hold it. Returns the flags."""
-        tau_raw = np.asarray(tau_raw, dtype=float).reshape(1, 3)
-        u_r = self.state.nu_r_body[index:index + 1, 0]
-        clipped, saturated = self.model.clip_inputs(tau_raw, u_r)
-        self.tau[index] = clipped[0]
-        self.saturated[index] = saturated[0]
-        stats = self.stats
-        stats.updates[index] += 1
-        stats.saturated[index] += saturated[0]
-        np.maximum(stats.max_excess[index], np.abs(tau_raw[0] - clipped[0]), out=stats.max_excess[index])
-        return saturated[0]
+        self.hold_command(index, tau_raw)
+        return self.saturated[index].copy()
+
+    def hold_command(self, index: int, tau_raw) -> None:
+        """Hold one vehicle's command; it is clipped (at the state it arrived in) together with the
+        others held since, when tau, saturated or stats is next read: one clip for the fleet's
+        commands of a step instead of one per vehicle, with the same result."""
+        if self._unclipped[index]:
+            self._clip_held()           # its second command before a read: the first one counts too
+        self._raw[index] = np.asarray(tau_raw, dtype=float).reshape(3)
+        self._unclipped[index] = True
+
+    def _clip_held(self) -> None:
+        if not self._unclipped.any():
+            return
+        rows = np.flatnonzero(self._unclipped)
+        self._unclipped[rows] = False
+        raw = self._raw[rows]
+        clipped, saturated = self.model.clip_inputs(raw, self.state.nu_r_body[rows, 0])
+        self._tau[rows], self._saturated[rows] = clipped, saturated
+        stats = self._stats
+        stats.updates[rows] += 1
+        stats.saturated[rows] += saturated
+        stats.max_excess[rows] = np.maximum(stats.max_excess[rows], np.abs(raw - clipped))
 
     def _physics_steps(self, duration_ns: int) -> int:
         steps, remainder = divmod(int(duration_ns), self.physics_dt_ns)

@@ -255,6 +255,31 @@ def test_a_command_within_limits_is_held_unchanged(model):
     assert w.stats.saturated.sum() == 0 and w.stats.max_excess.max() == 0.0
 
 
+def test_held_commands_are_clipped_together_as_one_by_one(model):
+    """hold_command (the simulator node's: one clip for a step's commands) gives what set_command
+    gives one vehicle at a time, bit for bit: the held commands, the flags, every count; a
+    vehicle's second command before a read is counted as set_command counts it; and each command
+    is clipped at the speed its vehicle had when it arrived."""
+    rng = np.random.default_rng(4)
+    speeds = rng.uniform(0.2, 2.0, 6)
+    commands = [(i, rng.uniform([-5.0, -8.0, -8.0], [15.0, 8.0, 8.0])) for i in [0, 3, 1, 3, 5, 2, 4, 0]]
+    one_by_one, together = (world(model, positions=[(0, 20 * i, 0) for i in range(6)]) for _ in range(2))
+    for w in (one_by_one, together):
+        w.state.nu_r_body[:, 0] = speeds
+    for i, tau in commands:
+        one_by_one.set_command(i, tau)
+        together.hold_command(i, tau)
+    for name in ('tau', 'saturated'):
+        np.testing.assert_array_equal(getattr(together, name), getattr(one_by_one, name), err_msg=name)
+    for name in ('updates', 'saturated', 'max_excess'):
+        np.testing.assert_array_equal(getattr(together.stats, name), getattr(one_by_one.stats, name), err_msg=name)
+    assert list(together.stats.updates) == [2, 1, 1, 2, 1, 1]
+    together.hold_command(1, [1.0, 8.0, 0.0])
+    together.advance(100 * MS)                  # clipped at 1's speed before the step, not after it
+    limit = speeds[1] ** 2 * FIN_GAIN_NM
+    assert together.tau[1, 1] == pytest.approx(min(8.0, limit), rel=1e-12)
+
+
 def test_saturated_time_counts_the_sim_time_a_clipped_command_is_held(model):
     w = world(model, positions=[(0, 0, 0), (0, 20, 0)], surge=1.0)
     w.set_command(0, [20.0, 0.0, 0.0])

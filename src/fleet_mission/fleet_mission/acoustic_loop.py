@@ -81,7 +81,7 @@ class AcousticClosedLoop(ClosedLoop):
         fresh = (self.held_mu_ns >= 0) & (t_ns - self.held_mu_ns <= self.mu_timeout_ns)
         tau, x1, saturated, failsafe = self._control_fresh(t_ns, eta, q, nu, omega, nu_r, fresh)
         for i in range(self.n):
-            self.world.set_command(i, tau[i])
+            self.world.hold_command(i, tau[i])
         self.world.advance(self.period_ns)
         mu_record = np.where(fresh[:, None], self.mu_ned, 0.0)
         return StepRecord(t_ns, eta, q, nu, omega, mu_record, tau, status, x1, saturated, failsafe, tracks, truth)

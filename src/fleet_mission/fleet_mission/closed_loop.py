@@ -10,7 +10,7 @@ through the same functions the nodes call:
    NSB update when one is due at its rate (``supervisor_update_due``, ``NsbSupervisor.step``
    with the tracks of ``TrackHistory.at``), zero-order hold in between;
 3. each controller: ``prepare_from_odometry`` and ``command_prepared`` with the mu of t;
-4. the simulator: each command clipped and held (``FleetWorld.set_command``), then RK4 to t + T.
+4. the simulator: each command held and clipped (``FleetWorld.hold_command``), then RK4 to t + T.
 
 Everything comes from the scenario through the same parameter translation the nodes get
 (``fleet_scenario.scenario``). In lockstep the graph carries float64 values unchanged (CDR), so
@@ -134,7 +134,7 @@ class ClosedLoop:
         tau, x1, saturated, failsafe = self._control(t_ns, eta, q, nu, omega, nu_r)
         c = clock()
         for i in range(self.n):
-            self.world.set_command(i, tau[i])
+            self.world.hold_command(i, tau[i])
         self.world.advance(self.period_ns)
         e = clock()
         self.cpu_s['nsb'] += b - a

@@ -25,8 +25,9 @@ from .in_process_bus import InProcessBus, Route
 
 
 #: How long a publisher trusts its count of matched readers [s]: asking rmw costs a few
-#: microseconds per publish; a reader matched since then gets the messages at most this late.
-READER_COUNT_TTL_S = 0.1
+#: microseconds, and with 0.1 s a 200-vehicle step (~0.1 s of wall) asked it for every publish
+#: (3.5 % of the container's CPU). A reader matched since gets the messages at most this late.
+READER_COUNT_TTL_S = 1.0
 
 
 class InProcessPublisher(Publisher):
