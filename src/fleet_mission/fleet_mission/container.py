@@ -159,11 +159,14 @@ def create_nodes(manifest: Mapping[str, Any], bus=None) -> Tuple[List[Any], Any,
 
 
 def destroy(nodes: Sequence[Any], recorder, live) -> None:
-    """Destroy the nodes, then the recorder (which closes its bag), then the live view."""
-    for node in nodes:
-        node.destroy_node()
+    """Destroy the recorder first (it closes its bag), then the nodes, then the live view. Nothing
+    spins any more, so the recorder would take nothing from the nodes' end; and destroying 200
+    nodes takes ~14 s on 2 cores (Fast DDS unpairs every endpoint), as long as fleet_mission
+    waits for the container before SIGKILL: the bag must be closed before that."""
     if recorder is not None:
         recorder.destroy_node()
+    for node in nodes:
+        node.destroy_node()
     if live is not None:
         live.close()
 

@@ -511,6 +511,14 @@ class MissionRun:
         host = CONTAINER if self.layout == 'single' else 'recorder'
         return next((p for p in self.group.processes if p.name == host), None)
 
+    def _recorder_stop_timeout_s(self) -> float:
+        """How long the recorder's process may take to stop after SIGINT. The container of the single
+        layout closes its bag first and then destroys every node, which takes ~70 ms a vehicle on 2
+        cores (Fast DDS unpairs each endpoint from every other one of the process): 14 s for 200."""
+        if self.layout != 'single':
+            return 10.0
+        return 10.0 + 0.15 * len(self.scenario.vehicle_names)
+
     # ---------------------------------------------------------------- stop
     def stop(self) -> MissionOutcome:
         """Stop every node, then the recorder (if it did not finish by itself), and release the domain."""
@@ -521,7 +529,7 @@ class MissionRun:
                 self.group.stop(proc, timeout_s=5.0)
         if recorder is not None and recorder.poll() is None:
             time.sleep(0.3)   # an interrupted mission: let the recorder take what is in flight
-            self.group.stop(recorder, timeout_s=10.0)
+            self.group.stop(recorder, timeout_s=self._recorder_stop_timeout_s())
         timeline = {}
         if self.monitor is not None:
             timeline = self.monitor.timeline.custom_data()

@@ -50,3 +50,26 @@ def test_write_manifest_refuses_what_it_could_not_read_back(tmp_path):
     with pytest.raises(ManifestError, match='kind'):
         write_manifest(tmp_path / 'm.yaml', [{'kind': 'teleop'}])
     assert yaml.safe_load((tmp_path / 'm.yaml').read_text())['nodes'] == [{'kind': 'teleop'}]
+
+
+def test_the_recorder_closes_its_bag_before_the_nodes_are_destroyed():
+    """Destroying 200 nodes takes longer than fleet_mission waited before SIGKILL (a bag left
+    without its metadata): the recorder goes first, then the nodes, then the live view."""
+    from fleet_mission.container import destroy
+    order = []
+
+    class Endpoint:
+        def __init__(self, name):
+            self.name = name
+
+        def destroy_node(self):
+            order.append(self.name)
+
+        def close(self):
+            order.append(self.name)
+
+    destroy([Endpoint('fleet_sim'), Endpoint('auv0')], Endpoint('recorder'), Endpoint('live view'))
+    assert order == ['recorder', 'fleet_sim', 'auv0', 'live view']
+    order.clear()
+    destroy([Endpoint('fleet_sim')], None, None)
+    assert order == ['fleet_sim']
