@@ -225,27 +225,31 @@ def test_one_process_hosts_several_vehicles(procs, ros_in_test, tmp_path):
 
 def test_a_missing_mu_is_waited_for_once_per_outage(procs, ros_in_test, tmp_path):
     """mu_wait_s is spent once when mu stops, not at every state while the held mu is still fresh;
-    once a mu comes the next state is waited for again. (Bounds at half and twice the wait: a loaded
-    machine delays a message by far less, and the old behaviour took four waits for four states.)"""
-    import time
-    wait_s = 3.0
+    once a mu comes the next state is waited for again: two outages, two expired waits (the
+    controller's own count in /diagnostics; the old behaviour counted one per silent state, 5)."""
+    from faults_helpers import Diagnostics
     proc = procs.start_node('ctrl', 'hand_position_ctrl', 'hand_position_controller', ['--params-file', str(
-        controller_params(tmp_path, mu_wait_s=wait_s, mu_timeout_s=5.0)), '-r', '__ns:=/auv0'])
+        controller_params(tmp_path, mu_wait_s=3.0, mu_timeout_s=5.0)), '-r', '__ns:=/auv0'])
     feeder = Feeder(ros_in_test, ['auv0'])
+    diagnostics = Diagnostics(feeder.node)
     feeder.wait_for_match(proc)
     rng = np.random.default_rng(5)
 
+    def waits_expired():
+        return int(diagnostics.value('hand_position_controller: auv0', 'lockstep mu waits expired', -1))
+
     def step(k, with_mu):
-        start = time.monotonic()
         feeder.send_state('auv0', k * DT_NS, random_state(rng), mu=np.array([0.01, 0.0, 0.0]) if with_mu else None)
-        feeder.answer('auv0', k * DT_NS, proc, timeout_s=4 * wait_s)
-        return time.monotonic() - start
+        feeder.answer('auv0', k * DT_NS, proc, timeout_s=30)
 
     step(0, True)
-    without = [step(k, False) for k in range(1, 5)]                  # mu stops (the held one stays fresh)
-    assert without[0] >= wait_s and sum(without) < 2 * wait_s, without
-    step(5, True)                                                    # mu is back
-    assert step(6, False) >= wait_s                                  # a new outage: a new wait
+    for k in range(1, 5):                    # mu stops (the held one stays fresh): one outage
+        step(k, False)
+    step(5, True)                            # mu is back
+    step(6, False)                           # a new outage
+    assert spin_until(feeder.executor, lambda: waits_expired() >= 2, 10, watch=[proc])
+    spin_until(feeder.executor, lambda: False, 1.0)      # what else is on its way
+    assert waits_expired() == 2
     assert not any(m.failsafe for m in feeder.hand['auv0'])
 
 

@@ -216,28 +216,33 @@ def test_vehicle_whose_odometry_stops_is_flagged_and_others_commanded(procs, ros
 
 def test_a_silent_vehicle_is_waited_for_once_per_outage(procs, ros_in_test, tmp_path):
     """lockstep_wait_s is spent once when a vehicle falls silent, not at every step until it is stale;
-    once its odometry is back it is waited for again. (Bounds at half and twice the wait: a loaded
-    machine delays a message by far less, and the old behaviour took five waits for five steps.)"""
-    import time
-    wait_s = 3.0
+    once its odometry is back it is waited for again: two outages, two expired waits (the
+    supervisor's own count in /diagnostics; the old behaviour counted one per silent step, 6)."""
+    from faults_helpers import Diagnostics
     proc = procs.start_node('sup', 'nsb_controller', 'nsb_supervisor', ['--params-file', str(
-        supervisor_params(tmp_path, lockstep_wait_s=wait_s, state_timeout_s=5.0))])
+        supervisor_params(tmp_path, lockstep_wait_s=3.0, state_timeout_s=5.0))])
     fleet = Fleet(ros_in_test)
+    diagnostics = Diagnostics(fleet.node)
+
+    def waits_expired():
+        return int(diagnostics.value('nsb_supervisor', 'lockstep state waits expired', -1))
+
     assert spin_until(fleet.executor, lambda: fleet.matched(obstacles=False), 30, watch=[proc])
 
     def step(k, vehicles=NAMES):
-        start = time.monotonic()
         fleet.publish(k, vehicles)
-        assert spin_until(fleet.executor, lambda: all(k * DT_NS in fleet.mu[v] for v in NAMES), 4 * wait_s,
+        assert spin_until(fleet.executor, lambda: all(k * DT_NS in fleet.mu[v] for v in NAMES), 30,
                           watch=[proc]), proc.log_tail()
-        return time.monotonic() - start
 
     for k in range(3):
         step(k)
-    silent = [step(k, ['auv0', 'auv2']) for k in range(3, 8)]       # auv1 falls silent (not stale yet)
-    assert silent[0] >= wait_s and sum(silent) < 2 * wait_s, silent
-    step(8)                                                          # auv1 is heard from again
-    assert step(9, ['auv0', 'auv2']) >= wait_s                        # a new outage: a new wait
+    for k in range(3, 8):                    # auv1 falls silent (not stale yet): one outage
+        step(k, ['auv0', 'auv2'])
+    step(8)                                  # auv1 is heard from again
+    step(9, ['auv0', 'auv2'])                # a new outage
+    assert spin_until(fleet.executor, lambda: waits_expired() >= 2, 10, watch=[proc])
+    spin_until(fleet.executor, lambda: False, 1.0)       # what else is on its way
+    assert waits_expired() == 2
     assert not any(fleet.status[k * DT_NS].stale_vehicles for k in range(10) if k * DT_NS in fleet.status)
 
 
