@@ -109,6 +109,11 @@ def test_short_paper_mission_records_and_reports(tmp_path):
     for png in ('trajectories.png', 'timeseries.png'):
         assert (out / png).stat().st_size > 20_000
     assert (out / 'logs' / 'fleet_sim.log').is_file() and (out / 'mission.json').is_file()
+    # The simulator sends 13 samples a step, more than Fast DDS's 512 KiB segment holds for a recorder 10
+    # steps behind: it got a profile of its own with 1 MiB (fleet_mission.dds_segment); the supervisor did not.
+    sim_profile = (out / 'params' / 'fastdds_fleet_sim.xml').read_text()
+    assert f'<segment_size>{1024 * 1024}</segment_size>' in sim_profile and 'auv_fleet_loopback_only' in sim_profile
+    assert not (out / 'params' / 'fastdds_nsb_supervisor.xml').exists()
     # The report can be recomputed from the bag alone.
     again = fleet_mission('report', out, '--out', tmp_path / 'again')
     assert again.returncode == 0, again.stderr

@@ -37,9 +37,11 @@ from fleet_common.units import NS_PER_S
 
 from fleet_scenario import scenario as scn
 from fleet_analysis.topics import STEPPED_SUFFIXES, mission_topics
+from . import dds_segment as segment
 from .container import write_manifest
 from .params_files import write_params_files
-from .processes import PROFILE_VARIABLES, ManagedProcess, ProcessGroup, reserve_domain_id, ros_environment
+from .processes import (LOOPBACK_PROFILE, PROFILE_VARIABLES, ManagedProcess, ProcessGroup, reserve_domain_id,
+                        ros_environment)
 from .timeline import Timeline
 
 #: Per-vehicle topics that carry every lockstep step (stamped with the step's sim time).
@@ -356,11 +358,15 @@ class MissionRun:
             self._start_link()
         else:
             self.group.start_node('nsb_supervisor', 'nsb_controller', 'nsb_supervisor',
-                                  ['--params-file', str(self.params['supervisor']), *STAY_AT_END])
+                                  ['--params-file', str(self.params['supervisor']), *STAY_AT_END],
+                                  extra_env=self._segment_env('nsb_supervisor', segment.supervisor_samples_per_step(
+                                      len(self.scenario.vehicle_names))))
             self.expected_nodes['nsb_supervisor'] = src.SUPERVISOR_NODE
         self._start_controllers()
         self._wait_for_graph()
-        self.group.start_node('fleet_sim', 'auv_fleet_sim', 'fleet_sim', self._simulator_args())
+        self.group.start_node('fleet_sim', 'auv_fleet_sim', 'fleet_sim', self._simulator_args(),
+                              extra_env=self._segment_env('fleet_sim', segment.simulator_samples_per_step(
+                                  len(self.scenario.vehicle_names))))
         self.progress.show('starting: simulator', force=True)
 
     def _start_link(self) -> None:
@@ -420,13 +426,34 @@ class MissionRun:
         for k in range(0, len(names), per_process):
             chunk = names[k:k + per_process]
             label = 'hand_position_controller_' + (chunk[0] if len(chunk) == 1 else f'{chunk[0]}-{chunk[-1]}')
+            env = self._segment_env(label, segment.controllers_samples_per_step(len(chunk)))
             if len(chunk) == 1:
                 self.group.start_node(label, 'hand_position_ctrl', 'hand_position_controller',
-                                      ros_args + ['-r', f'__ns:=/{chunk[0]}'])
+                                      ros_args + ['-r', f'__ns:=/{chunk[0]}'], extra_env=env)
             else:
                 self.group.start_node(label, 'hand_position_ctrl', 'hand_position_controller', ros_args,
-                                      args=['--vehicles', *chunk])
+                                      args=['--vehicles', *chunk], extra_env=env)
             self._expect_controllers(chunk)
+
+    def _segment_env(self, name: str, samples_per_step: int) -> Optional[Dict[str, str]]:
+        """A local mission's process that sends more than Fast DDS's shared-memory segment holds
+        while the recorder lags: the loopback profile with a segment that fits (dds_segment), in
+        params/fastdds_<name>.xml. None: the group's profile as it is (also with another RMW, or
+        multi-host, where the profile is the user's)."""
+        if self.group.env.get(PROFILE_VARIABLES[0]) != str(LOOPBACK_PROFILE):
+            return None
+        lag_steps = self.scenario.data['simulation']['recorder_max_lag_steps'] if self.record else 0
+        size = segment.segment_bytes(samples_per_step, lag_steps)
+        if size <= segment.FAST_DDS_DEFAULT_SEGMENT_BYTES:
+            return None
+        free = segment.shm_free_bytes()
+        if free is not None and free < 2 * size:
+            print(f'fleet_mission: warning: {name}: /dev/shm has {free // segment.MIB} MiB free, too little '
+                  f'for a {size // segment.MIB} MiB shared-memory segment; it keeps Fast DDS\'s 512 KiB, and '
+                  'the recording may lose messages', file=sys.stderr)
+            return None
+        profile = segment.profile_with_segment(LOOPBACK_PROFILE, size, self.out / 'params' / f'fastdds_{name}.xml')
+        return {variable: str(profile) for variable in PROFILE_VARIABLES}
 
     def _expect_controllers(self, names: List[str]) -> None:
         """The controller nodes of these vehicles must be in the graph before the clock starts."""

@@ -194,12 +194,13 @@ class ProcessGroup:
         return proc
 
     def start_node(self, name: str, package: str, executable: str, ros_args: Sequence[str] = (),
-                   args: Sequence[str] = (), prefix: Sequence[str] = ()) -> ManagedProcess:
+                   args: Sequence[str] = (), prefix: Sequence[str] = (),
+                   extra_env: Optional[Dict[str, str]] = None) -> ManagedProcess:
         """``prefix``: a command that runs the node, e.g. ``fleet_mission.netns.in_namespace(ns, [])``."""
         argv = [*prefix, find_executable(package, executable), *args]
         if ros_args:
             argv += ['--ros-args', *ros_args]
-        return self.start(name, argv)
+        return self.start(name, argv, extra_env)
 
     def first_dead(self) -> Optional[ManagedProcess]:
         for proc in self.processes:

@@ -33,8 +33,10 @@
              over several processes one step sends the recorder ~800 samples at once, the default
              queue most likely overflowed, each drop waiting for a reliable repair (make bench, fleet200
              grouped: 0.09-0.10x real time and the 160 s limit hit; 0.41-0.48x with 4096). Costs a
-             few bytes per slot; the segment stays at its default so /dev/shm use does not grow.
-             test_dds_profile.py checks that Fast DDS applies it. -->
+             few bytes per slot. The segment stays at Fast DDS's 512 KiB here; fleet_mission gives a
+             process that sends more per step than that holds while the recorder lags a copy of
+             this profile with a larger one (fleet_mission/dds_segment.py, params/fastdds_*.xml).
+             test_dds_profile.py checks that Fast DDS applies both. -->
         <port_queue_capacity>4096</port_queue_capacity>
       </transport_descriptor>
     </transport_descriptors>
