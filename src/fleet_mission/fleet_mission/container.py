@@ -46,6 +46,11 @@ NODE_KINDS: Dict[str, Tuple[str, str]] = {
     'hand_position_controller': ('hand_position_ctrl.controller_node', 'HandPositionControllerNode'),
 }
 _NODE_KEYS = {'kind', 'namespace', 'ros_args'}
+#: In-process delivery priority of each kind (in_process_bus: 0 first): the loop's nodes, then the
+#: supervisor (in real time its update comes realtime_update_delay_s later; in lockstep the order
+#: changes nothing it computes), then the recorder, which only reads along.
+DELIVERY_PRIORITY: Dict[str, int] = {'fleet_sim': 0, 'hand_position_controller': 0, 'nsb_supervisor': 1}
+RECORDER_PRIORITY = 2
 
 
 class ManifestError(ValueError):
@@ -113,7 +118,7 @@ def create_node(entry: Mapping[str, Any], bus=None):
     node_class = getattr(importlib.import_module(module_name), class_name)
     if bus is not None:
         from .in_process_nodes import in_process_class
-        node_class = in_process_class(node_class, bus)
+        node_class = in_process_class(node_class, bus, DELIVERY_PRIORITY[entry['kind']])
     cli_args = ['--ros-args', *entry.get('ros_args', [])]
     if entry['kind'] == 'hand_position_controller':   # the container gives them one wall timer
         return node_class(entry.get('namespace') or None, wall_timer=False, cli_args=cli_args)
@@ -138,7 +143,7 @@ def create_nodes(manifest: Mapping[str, Any], bus=None) -> Tuple[List[Any], Any,
         recorder_class = None
         if bus is not None:
             from .in_process_nodes import in_process_class
-            recorder_class = in_process_class(rec.BagRecorder, bus)
+            recorder_class = in_process_class(rec.BagRecorder, bus, RECORDER_PRIORITY)
         recorder, live = rec.recorder_from_args(args, node_class=recorder_class)
     from rclpy.exceptions import ParameterException
     from fleet_common.spin import describe_parameter_error

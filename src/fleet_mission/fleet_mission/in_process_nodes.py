@@ -70,6 +70,7 @@ class InProcessNode:
     """Mixin in front of a node class (``in_process_class``); ``in_process_bus`` is set there."""
 
     in_process_bus: InProcessBus
+    in_process_priority: int = 0
 
     def __init__(self, *args, **kwargs):
         self._in_process_routes: Dict[Any, Tuple[str, Route]] = {}   # subscription -> (topic, route)
@@ -86,7 +87,7 @@ class InProcessNode:
         qos = qos_profile if isinstance(qos_profile, QoSProfile) else QoSProfile(depth=qos_profile)
         if not raw or qos.durability == DurabilityPolicy.TRANSIENT_LOCAL:
             return super().create_subscription(msg_type, topic, callback, qos_profile, raw=raw, **kwargs)
-        route = Route(callback, _depth(qos))
+        route = Route(callback, _depth(qos), self.in_process_priority)
         subscription = super().create_subscription(msg_type, topic, route.from_dds, qos_profile,
                                                    raw=True, **kwargs)
         self.in_process_bus.add(subscription.topic_name, route)
@@ -100,10 +101,11 @@ class InProcessNode:
         return super().destroy_subscription(subscription)
 
 
-def in_process_class(node_class: type, bus: InProcessBus) -> type:
-    """``node_class`` with the mixin in front, its endpoints on ``bus``."""
+def in_process_class(node_class: type, bus: InProcessBus, priority: int = 0) -> type:
+    """``node_class`` with the mixin in front, its endpoints on ``bus``, its subscriptions served
+    with ``priority`` (0 first; ``in_process_bus``)."""
     return type(node_class.__name__, (InProcessNode, node_class),
-                {'in_process_bus': bus, '__module__': node_class.__module__})
+                {'in_process_bus': bus, 'in_process_priority': priority, '__module__': node_class.__module__})
 
 
 def start_delivery(bus: InProcessBus, node) -> Any:

@@ -15,6 +15,14 @@ def test_a_written_manifest_reads_back_as_written(tmp_path):
     assert data['nodes'] == GOOD and data['recorder'] == ['--out', 'bag', '--topics', '/clock']
 
 
+def test_every_kind_has_a_delivery_priority_and_the_recorder_comes_last():
+    from fleet_mission.container import DELIVERY_PRIORITY, RECORDER_PRIORITY
+    from fleet_mission.in_process_bus import PRIORITIES
+    assert set(DELIVERY_PRIORITY) == set(NODE_KINDS)
+    assert DELIVERY_PRIORITY['fleet_sim'] == DELIVERY_PRIORITY['hand_position_controller'] == 0
+    assert max(DELIVERY_PRIORITY.values()) < RECORDER_PRIORITY == PRIORITIES - 1
+
+
 def test_every_kind_names_a_node_class_of_the_suite():
     import importlib
     for module, cls in NODE_KINDS.values():

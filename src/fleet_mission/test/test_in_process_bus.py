@@ -1,11 +1,11 @@
-"""The in-process bus without ROS: publish order, QoS depth, rounds, echoes and removed routes."""
+"""The in-process bus without ROS: publish order, priorities, QoS depth, rounds, echoes and removed routes."""
 import pytest
 
 from fleet_mission.in_process_bus import ECHO_MEMORY, InProcessBus, Route
 
 
-def recording_route(log, name, depth=None):
-    return Route(lambda data: log.append((name, data)), depth)
+def recording_route(log, name, depth=None, priority=0):
+    return Route(lambda data: log.append((name, data)), depth, priority)
 
 
 def test_messages_are_delivered_in_publish_order_across_routes():
@@ -18,6 +18,43 @@ def test_messages_are_delivered_in_publish_order_across_routes():
     assert bus.deliver() is False
     assert log == [('a', b'1'), ('b', b'1'), ('a', b'2'), ('a', b'3'), ('b', b'3')]
     assert bus.delivered == 5 and bus.pending == 0
+
+
+def test_the_most_urgent_priority_is_served_first_and_each_priority_in_publish_order():
+    # A real-time state in the container: odometry to the recorder (2), the supervisor (1) and the
+    # controller (0), then water velocity to the recorder and the controller.
+    log, bus = [], InProcessBus()
+    recorder, supervisor = recording_route(log, 'recorder', priority=2), recording_route(log, 'supervisor', priority=1)
+    controller = recording_route(log, 'controller', priority=0)
+    for route in (recorder, supervisor, controller):
+        bus.add('/auv0/odom', route)
+    bus.add('/auv0/water_velocity', recorder), bus.add('/auv0/water_velocity', controller)
+    bus.send(bus.routes('/auv0/odom'), b'odom', echoed=False)
+    bus.send(bus.routes('/auv0/water_velocity'), b'water', echoed=False)
+    assert bus.pending == 5 and bus.deliver() is False
+    assert log == [('controller', b'odom'), ('controller', b'water'), ('supervisor', b'odom'),
+                   ('recorder', b'odom'), ('recorder', b'water')]
+
+
+def test_an_answer_sent_during_a_round_goes_before_older_less_urgent_messages_within_the_round_count():
+    log, bus = [], InProcessBus()
+    simulator = bus.add('/auv0/wrench_cmd', recording_route(log, 'simulator'))
+    recorder = recording_route(log, 'recorder', priority=2)
+
+    def controller(data):
+        log.append(('controller', data))
+        bus.send([simulator], b'wrench', echoed=False)
+    bus.add('/auv0/odom', Route(controller, None)), bus.add('/auv0/odom', recorder)
+    bus.send(bus.routes('/auv0/odom'), b'odom', echoed=False)
+    assert bus.deliver() is True                   # two waited at the call: two delivered, one left
+    assert log == [('controller', b'odom'), ('simulator', b'wrench')]
+    assert bus.deliver() is False and log[-1] == ('recorder', b'odom')
+
+
+@pytest.mark.parametrize('priority', [-1, 3, 10])
+def test_a_priority_outside_the_buses_is_refused(priority):
+    with pytest.raises(ValueError, match='priority must be in 0..2'):
+        Route(lambda data: None, None, priority)
 
 
 def test_the_first_message_on_an_empty_bus_wakes_the_executor_once():
