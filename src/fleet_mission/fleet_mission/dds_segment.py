@@ -12,7 +12,8 @@ recorder may lag ``recorder_max_lag_steps`` behind the clock, plus the step in f
 one being sent), times the room one sample takes. 200 vehicles over five processes (make bench,
 fleet200 grouped, 10 s): with the 512 KiB default the simulator's segment lost 3793 messages to
 the recorder, with 8 MiB 554, with 16 MiB none. ``BYTES_PER_SAMPLE`` is chosen so that the
-simulator of that mission gets 29 MiB, nearly twice what was enough.
+simulator of that mission gets 29 MiB, nearly twice what was enough. (With it, a full bench's run
+still lost one burst of two steps, which 29 MiB should have held: not everything is explained.)
 
 The whole segment is written when it is created, so it costs its size in ``/dev/shm`` for the
 whole mission: a process only gets more than the default when its streams need it.

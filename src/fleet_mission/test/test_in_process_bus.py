@@ -52,7 +52,7 @@ def test_an_answer_sent_during_a_round_goes_before_older_less_urgent_messages_wi
 
 
 @pytest.mark.parametrize('priority', [-1, 3, 10])
-def test_a_priority_outside_the_buses_is_refused(priority):
+def test_a_priority_the_bus_does_not_have_is_refused(priority):
     with pytest.raises(ValueError, match='priority must be in 0..2'):
         Route(lambda data: None, None, priority)
 
