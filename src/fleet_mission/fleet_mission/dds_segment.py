@@ -4,8 +4,8 @@ Fast DDS copies every sample a process sends over shared memory into that proces
 (``/dev/shm/fastrtps_<id>``, 512 KiB unless a profile says otherwise), and the buffer stays taken
 until every receiving process has read it. When the segment is full, Fast DDS takes back the
 oldest buffers even if a reader has not read them yet, and the reader never gets them: the
-recorder reports them lost (``messages_lost``). A reliable repair cannot help, since the writer
-believes them delivered.
+recorder reports them lost (``messages_lost``), and no reliable repair comes. (This is inferred
+from the losses falling with the segment's size, below; it was not seen inside Fast DDS.)
 
 How much a sender needs: its samples per step, times the steps a reader may hold them (the
 recorder may lag ``recorder_max_lag_steps`` behind the clock, plus the step in flight and the
