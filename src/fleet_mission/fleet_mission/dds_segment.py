@@ -12,8 +12,8 @@ recorder may lag ``recorder_max_lag_steps`` behind the clock, plus the step in f
 one being sent), times the room one sample takes. 200 vehicles over five processes (make bench,
 fleet200 grouped, 10 s): with the 512 KiB default the simulator's segment lost 3793 messages to
 the recorder, with 8 MiB 554, with 16 MiB none. ``BYTES_PER_SAMPLE`` is chosen so that the
-simulator of that mission gets 29 MiB, nearly twice what was enough. (With it, a full bench's run
-still lost one burst of two steps, which 29 MiB should have held: not everything is explained.)
+simulator of that mission gets 29 MiB, nearly twice what was enough. (With it, two of five runs
+still lost one burst of one or two steps, which 29 MiB should have held: not everything is explained.)
 
 The whole segment is written when it is created, so it costs its size in ``/dev/shm`` for the
 whole mission: a process only gets more than the default when its streams need it.
@@ -23,7 +23,7 @@ from __future__ import annotations
 import shutil
 import xml.etree.ElementTree as ET
 from pathlib import Path
-from typing import Optional
+from typing import Optional, Tuple
 
 #: Fast DDS's own segment size (2.14): what every process has without a segment_size of ours.
 FAST_DDS_DEFAULT_SEGMENT_BYTES = 512 * 1024
@@ -42,6 +42,20 @@ def segment_bytes(samples_per_step: int, recorder_lag_steps: int) -> int:
     if held <= FAST_DDS_DEFAULT_SEGMENT_BYTES:
         return FAST_DDS_DEFAULT_SEGMENT_BYTES
     return -(-held // MIB) * MIB
+
+
+def larger_segment(samples_per_step: int, recorder_lag_steps: int, free_bytes: Optional[int],
+                   reserved_bytes: int = 0) -> Tuple[Optional[int], bool]:
+    """(the segment to give a sender, or None for Fast DDS's default; whether it needed more room
+    than there is). ``free_bytes``: free in /dev/shm (None: unknown, not checked);
+    ``reserved_bytes``: given to the mission's processes that are not started yet, which have not
+    taken theirs. A segment is given only with twice its size free beyond those."""
+    size = segment_bytes(samples_per_step, recorder_lag_steps)
+    if size <= FAST_DDS_DEFAULT_SEGMENT_BYTES:
+        return None, False
+    if free_bytes is not None and free_bytes - reserved_bytes < 2 * size:
+        return None, True
+    return size, False
 
 
 def simulator_samples_per_step(vehicles: int) -> int:

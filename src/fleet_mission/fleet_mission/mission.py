@@ -30,7 +30,7 @@ import os
 import sys
 import time
 from pathlib import Path
-from typing import Dict, List, Optional
+from typing import Dict, List, Optional, Tuple
 
 from fleet_common import sources as src
 from fleet_common.units import NS_PER_S
@@ -339,6 +339,7 @@ class MissionRun:
         self.monitor: Optional[Monitor] = None
         self.wall_start = time.monotonic()
         self.expected_nodes: Dict[str, str] = {}
+        self.segments: Dict[str, int] = {}     # process -> its larger shared-memory segment (_plan_segments)
 
     def _write_params_files(self, params_dir: Path) -> Dict[str, Path]:
         """The nodes' parameter files, as they start a mission by hand (README; params_files); what
@@ -349,6 +350,7 @@ class MissionRun:
     # ---------------------------------------------------------------- start
     def start(self) -> None:
         self.monitor = Monitor(self.group.env, watch_diagnostics=self.scenario.data['controller']['strict_sources'])
+        self.segments = self._plan_segments()
         if self.layout == 'single':
             self._start_container()
             return
@@ -359,14 +361,12 @@ class MissionRun:
         else:
             self.group.start_node('nsb_supervisor', 'nsb_controller', 'nsb_supervisor',
                                   ['--params-file', str(self.params['supervisor']), *STAY_AT_END],
-                                  extra_env=self._segment_env('nsb_supervisor', segment.supervisor_samples_per_step(
-                                      len(self.scenario.vehicle_names))))
+                                  extra_env=self._segment_env('nsb_supervisor'))
             self.expected_nodes['nsb_supervisor'] = src.SUPERVISOR_NODE
         self._start_controllers()
         self._wait_for_graph()
         self.group.start_node('fleet_sim', 'auv_fleet_sim', 'fleet_sim', self._simulator_args(),
-                              extra_env=self._segment_env('fleet_sim', segment.simulator_samples_per_step(
-                                  len(self.scenario.vehicle_names))))
+                              extra_env=self._segment_env('fleet_sim'))
         self.progress.show('starting: simulator', force=True)
 
     def _start_link(self) -> None:
@@ -419,14 +419,17 @@ class MissionRun:
         except OSError:
             pass        # not root: the default priority
 
-    def _start_controllers(self) -> None:
+    def _controller_processes(self) -> List[Tuple[str, List[str]]]:
+        """(process label, its vehicles) of every controller process."""
         per_process = self.scenario.data['vehicles']['controllers_per_process'] if self.layout == 'grouped' else 1
-        names = self.scenario.vehicle_names
+        names = list(self.scenario.vehicle_names)
+        chunks = [names[k:k + per_process] for k in range(0, len(names), per_process)]
+        return [('hand_position_controller_' + (c[0] if len(c) == 1 else f'{c[0]}-{c[-1]}'), c) for c in chunks]
+
+    def _start_controllers(self) -> None:
         ros_args = ['--params-file', str(self.params['controller']), *STAY_AT_END]
-        for k in range(0, len(names), per_process):
-            chunk = names[k:k + per_process]
-            label = 'hand_position_controller_' + (chunk[0] if len(chunk) == 1 else f'{chunk[0]}-{chunk[-1]}')
-            env = self._segment_env(label, segment.controllers_samples_per_step(len(chunk)))
+        for label, chunk in self._controller_processes():
+            env = self._segment_env(label)
             if len(chunk) == 1:
                 self.group.start_node(label, 'hand_position_ctrl', 'hand_position_controller',
                                       ros_args + ['-r', f'__ns:=/{chunk[0]}'], extra_env=env)
@@ -435,22 +438,37 @@ class MissionRun:
                                       args=['--vehicles', *chunk], extra_env=env)
             self._expect_controllers(chunk)
 
-    def _segment_env(self, name: str, samples_per_step: int) -> Optional[Dict[str, str]]:
-        """A local mission's process that sends more than Fast DDS's shared-memory segment holds
-        while the recorder lags: the loopback profile with a segment that fits (dds_segment), in
-        params/fastdds_<name>.xml. None: the group's profile as it is (also with another RMW, or
-        multi-host, where the profile is the user's)."""
-        if self.group.env.get(PROFILE_VARIABLES[0]) != str(LOOPBACK_PROFILE):
-            return None
+    def _plan_segments(self) -> Dict[str, int]:
+        """A local mission's processes that send more than Fast DDS's shared-memory segment holds
+        while the recorder lags, and the segment each gets (dds_segment), decided before any starts:
+        the simulator first (the most streams, and every reader's), then the supervisor, then the
+        controllers, each while /dev/shm has twice its size free beyond those before it. None of
+        it with another RMW, or multi-host, where the profile is the user's."""
+        if self.layout == 'single' or self.group.env.get(PROFILE_VARIABLES[0]) != str(LOOPBACK_PROFILE):
+            return {}
+        n = len(self.scenario.vehicle_names)
+        senders = [('fleet_sim', segment.simulator_samples_per_step(n)),
+                   ('nsb_supervisor', segment.supervisor_samples_per_step(n))]
+        senders += [(label, segment.controllers_samples_per_step(len(chunk)))
+                    for label, chunk in self._controller_processes()]
         lag_steps = self.scenario.data['simulation']['recorder_max_lag_steps'] if self.record else 0
-        size = segment.segment_bytes(samples_per_step, lag_steps)
-        if size <= segment.FAST_DDS_DEFAULT_SEGMENT_BYTES:
-            return None
-        free = segment.shm_free_bytes()
-        if free is not None and free < 2 * size:
-            print(f'fleet_mission: warning: {name}: /dev/shm has {free // segment.MIB} MiB free, too little '
-                  f'for a {size // segment.MIB} MiB shared-memory segment; it keeps Fast DDS\'s 512 KiB, and '
-                  'the recording may lose messages', file=sys.stderr)
+        free, given = segment.shm_free_bytes(), {}
+        for name, samples in senders:
+            size, short = segment.larger_segment(samples, lag_steps, free, sum(given.values()))
+            if short:
+                print(f'fleet_mission: warning: {name}: /dev/shm has too little room ({free // segment.MIB} MiB '
+                      f'free, {sum(given.values()) // segment.MIB} MiB of it for other processes) for a larger '
+                      'shared-memory segment; it keeps Fast DDS\'s 512 KiB, and the recording may lose messages',
+                      file=sys.stderr)
+            if size is not None:
+                given[name] = size
+        return given
+
+    def _segment_env(self, name: str) -> Optional[Dict[str, str]]:
+        """The environment of process ``name``: params/fastdds_<name>.xml, the loopback profile with
+        its planned segment (_plan_segments), or None for the group's profile as it is."""
+        size = self.segments.get(name)
+        if size is None:
             return None
         profile = segment.profile_with_segment(LOOPBACK_PROFILE, size, self.out / 'params' / f'fastdds_{name}.xml')
         return {variable: str(profile) for variable in PROFILE_VARIABLES}

@@ -36,6 +36,20 @@ def test_the_samples_per_step_of_each_sender_count_its_per_vehicle_streams():
     assert segment.controllers_samples_per_step(50) == 101
 
 
+@pytest.mark.parametrize('samples, free, reserved, expected', [
+    (7, 0, 0, (None, False)),                 # the default holds it: no room asked for
+    (604, None, 0, (29 * MIB, False)),        # no /dev/shm to look at: not checked
+    (604, 64 * MIB, 0, (29 * MIB, False)),    # Docker's default /dev/shm, nothing given yet
+    (604, 64 * MIB, 7 * MIB, (None, True)),   # 57 MiB left after the others: less than twice 29
+    (604, 58 * MIB, 0, (29 * MIB, False)),    # exactly twice: enough
+    (604, 57 * MIB, 0, (None, True)),
+    (203, 64 * MIB, 29 * MIB, (10 * MIB, False)),    # the supervisor after the simulator: 35 MiB left
+])
+def test_a_larger_segment_is_given_only_with_twice_its_size_free_beyond_the_others(samples, free, reserved,
+                                                                                   expected):
+    assert segment.larger_segment(samples, 10, free, reserved) == expected
+
+
 def _shm_descriptor(path):
     descriptors = ET.parse(path).getroot().findall('.//dds:transport_descriptor', NS)
     return [d for d in descriptors if d.findtext('dds:type', namespaces=NS) == 'SHM'][0]
