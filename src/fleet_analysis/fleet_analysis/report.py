@@ -542,8 +542,10 @@ def hold_durations(t: np.ndarray) -> np.ndarray:
     return np.append(np.maximum(dt, 0.0), 0.0)
 
 
-def active_seconds(t: np.ndarray, flags: np.ndarray) -> float:
-    return float(np.sum(hold_durations(t)[np.asarray(flags, dtype=bool)]))
+def active_seconds(t: np.ndarray, flags: np.ndarray, hold: Optional[np.ndarray] = None) -> float:
+    """Seconds ``flags`` holds; ``hold``: ``hold_durations(t)`` if the caller has it already."""
+    hold = hold_durations(t) if hold is None else hold
+    return float(np.sum(hold[np.asarray(flags, dtype=bool)]))
 
 
 def active_intervals(t: np.ndarray, flags: np.ndarray) -> List[List[float]]:
@@ -584,21 +586,40 @@ def align(t_ref: np.ndarray, t: np.ndarray, values: np.ndarray,
     return out, valid
 
 
+def _positions(data: MissionData, use_hand: bool) -> List[Tuple[str, np.ndarray, np.ndarray]]:
+    """(name, t, position) of each vehicle with samples: hand points (16a) or body origins."""
+    tracks = []
+    for name in data.vehicles:
+        v = data.vehicle[name]
+        t, p = (v.hand_t, v.hand_position) if use_hand else (v.t, v.position)
+        if len(t):
+            tracks.append((name, t, p))
+    return tracks
+
+
 def pair_distances(data: MissionData, use_hand: bool = True
                    ) -> Dict[Tuple[str, str], Tuple[np.ndarray, np.ndarray]]:
-    """Distance series of every vehicle pair: {(a, b): (t, d)} aligned on a's stamps."""
+    """Distance series of every vehicle pair: {(a, b): (t, d)}, b aligned on a's stamps (``align``).
+
+    Each vehicle is aligned once per distinct set of reference stamps (one set when the
+    simulator stamps every vehicle alike), and each vehicle's distances to all later ones
+    come from one array operation: 200 vehicles are 19 900 pairs."""
+    tracks = _positions(data, use_hand)
+    aligned: Dict[Tuple[bytes, int], Tuple[np.ndarray, np.ndarray]] = {}
     result = {}
-    for a, b in itertools.combinations(data.vehicles, 2):
-        va, vb = data.vehicle[a], data.vehicle[b]
-        ta, pa = (va.hand_t, va.hand_position) if use_hand else (va.t, va.position)
-        tb, pb = (vb.hand_t, vb.hand_position) if use_hand else (vb.t, vb.position)
-        if not len(ta) or not len(tb):
-            continue
-        pb_at, valid = align(ta, tb, pb)
-        if not valid.any():
-            continue
-        d = np.linalg.norm(pa[valid] - pb_at[valid], axis=1)
-        result[(a, b)] = (ta[valid], d)
+    for i, (a, ta, pa) in enumerate(tracks[:-1]):
+        key = np.asarray(ta, dtype=float).tobytes()
+        for j in range(i + 1, len(tracks)):
+            if (key, j) not in aligned:
+                aligned[(key, j)] = align(ta, tracks[j][1], tracks[j][2])
+        later = [aligned[(key, j)] for j in range(i + 1, len(tracks))]
+        diff = np.asarray(pa, dtype=float)[:, None, :] - np.stack([at for at, _ in later], axis=1)
+        d = np.linalg.norm(diff, axis=2)
+        for m, (_, valid) in enumerate(later):
+            if valid.all():
+                result[(a, tracks[i + 1 + m][0])] = (ta, d[:, m])
+            elif valid.any():
+                result[(a, tracks[i + 1 + m][0])] = (ta[valid], d[valid, m])
     return result
 
 
@@ -851,7 +872,13 @@ def _distance_metrics(data: MissionData, m: dict, notes: List[str]) -> None:
     m['min_inter_vehicle_distance_body_m'] = _min_over(pair_distances(data, use_hand=False))[0]
     d_colav_m = m['d_colav_m']
     if d_colav_m is not None and pairs:
-        below = {f'{a}-{b}': active_seconds(t, d < d_colav_m) for (a, b), (t, d) in pairs.items()}
+        holds: Dict[int, np.ndarray] = {}   # pair_distances shares a vehicle's stamps among its pairs
+        below = {}
+        for (a, b), (t, d) in pairs.items():
+            hold = holds.get(id(t))
+            if hold is None:
+                hold = holds[id(t)] = hold_durations(t)
+            below[f'{a}-{b}'] = active_seconds(t, d < d_colav_m, hold)
         m['below_d_colav_s'] = below
         m['below_d_colav_max_s'] = max(below.values())
     else:

@@ -231,6 +231,49 @@ def test_align_by_stamp_and_by_interpolation():
     assert out[:2, 0].tolist() == [1.0, 1.5]
 
 
+def _fleet_with_stamps(stamps):
+    """MissionData whose vehicle k has hand points sampled at stamps[k] (an empty list: none)."""
+    rng = np.random.default_rng(7)
+    names = [f'auv{k}' for k in range(len(stamps))]
+    vehicle = {}
+    for name, t in zip(names, stamps):
+        t = np.asarray(t, dtype=float)
+        vehicle[name] = report.VehicleData(name, hand_t=t, hand_position=rng.normal(0.0, 20.0, (len(t), 3)),
+                                           t=t, position=rng.normal(0.0, 20.0, (len(t), 3)))
+    return report.MissionData(
+        bag_dir=None, vehicles=names, vehicle=vehicle, status=None, obstacles={}, path=None, message_counts={},
+        topic_types={}, log_span_ns=None, state_log_span_ns=None, sim_span_s=None, custom_data={}, storage=None)
+
+
+SHARED = np.arange(0.0, 5.0, 0.1)
+
+
+@pytest.mark.parametrize('stamps', [
+    [SHARED] * 5,                                                   # one stamp set (the simulator's)
+    [SHARED, SHARED + 0.05, SHARED, SHARED[10:], SHARED[::2]],       # offsets, late starts, decimated
+    [SHARED, [], SHARED, np.r_[SHARED[:10], SHARED[30:]], SHARED],   # a silent vehicle, a gap > 0.5 s
+    [SHARED, SHARED + 10.0, SHARED],                                 # never overlapping: no pair
+])
+def test_pair_distances_are_each_pair_aligned_on_the_first(stamps):
+    """The oracle is the definition: b aligned on a's stamps (align), then the distance."""
+    data = _fleet_with_stamps(stamps)
+    for use_hand in (True, False):
+        pairs = report.pair_distances(data, use_hand=use_hand)
+        expected = {}
+        for i, a in enumerate(data.vehicles):
+            for b in data.vehicles[i + 1:]:
+                va, vb = data.vehicle[a], data.vehicle[b]
+                ta, pa = (va.hand_t, va.hand_position) if use_hand else (va.t, va.position)
+                tb, pb = (vb.hand_t, vb.hand_position) if use_hand else (vb.t, vb.position)
+                if len(ta) and len(tb):
+                    at, valid = report.align(ta, tb, pb)
+                    if valid.any():
+                        expected[(a, b)] = (ta[valid], np.linalg.norm(pa[valid] - at[valid], axis=1))
+        assert list(pairs) == list(expected)
+        for key, (t, d) in expected.items():
+            assert np.array_equal(pairs[key][0], t) and np.array_equal(pairs[key][1], d), key
+
+
 def test_quaternion_to_euler():
     a = math.radians(30) / 2
     euler = report.quaternion_to_euler(np.array([[0, math.sin(a), 0, math.cos(a)],
