@@ -106,10 +106,9 @@ def odometry_states(bag_dir, names: List[str], suffix: str = 'odom'):
     """(steps, n, 13) [position, quaternion w x y z, linear, angular velocity] of every ``/<v>/<suffix>``
     (odom: the navigation estimates; ground_truth/odom: the simulator's state)."""
     import numpy as np
-    from rosbags.highlevel import AnyReader
-    from .typestore import default_typestore
+    from .bag_reader import BagReader
     rows: Dict[str, list] = {name: [] for name in names}
-    with AnyReader([Path(bag_dir)], default_typestore=default_typestore()) as reader:
+    with BagReader(bag_dir) as reader:
         wanted = {f'/{name}/{suffix}' for name in names}
         connections = [c for c in reader.connections if c.topic in wanted]
         for connection, _, raw in reader.messages(connections=connections):

@@ -52,7 +52,6 @@ from fleet_common import sources
 from fleet_common import validation
 
 from . import determinism, recorded, topics
-from .typestore import default_typestore
 
 #: Time after which the "settled" extras are taken (transients of the first 30 s excluded).
 SETTLE_S = 30.0
@@ -261,12 +260,12 @@ def load_mission(bag_dir) -> MissionData:
 
 
 def _open_reader(bag_dir: Path):
-    from rosbags.highlevel import AnyReader
+    from .bag_reader import BagReader
     if not (bag_dir / 'metadata.yaml').is_file():
         raise BagError(f'{bag_dir} is not a rosbag2 bag (no metadata.yaml); if the recorder '
                        'was killed, try `ros2 bag reindex` or `mcap recover` first')
     try:
-        reader = AnyReader([bag_dir], default_typestore=default_typestore())
+        reader = BagReader(bag_dir)
         reader.open()
     except Exception as err:
         raise BagError(f'cannot open {bag_dir}: {err}') from err
@@ -333,6 +332,7 @@ def _read_messages(reader, timeline: recorded.Timeline, rejections: recorded.Rej
         kind = _message_kind(conn.topic, conn.msgtype)
         if kind is not None:
             wanted[conn.id] = kind
+    last_odometry: Dict[str, tuple] = {}
     for conn, log_ns, data in reader.messages():
         raw.counts[conn.topic] = raw.counts.get(conn.topic, 0) + 1
         raw.log_lo = log_ns if raw.log_lo is None else min(raw.log_lo, log_ns)
@@ -340,7 +340,7 @@ def _read_messages(reader, timeline: recorded.Timeline, rejections: recorded.Rej
         kind = wanted.get(conn.id)
         if kind is None:
             continue
-        msg = _accepted(reader, conn, data, kind[0], kind[1], timeline, rejections)
+        msg = _accepted(reader, conn, data, kind[0], kind[1], timeline, rejections, last_odometry)
         if msg is not None:
             raw.add(kind[0], kind[1], msg, log_ns)
     return raw
@@ -407,12 +407,25 @@ _CHECKS = {'odom': recorded.odometry_problem, 'truth': recorded.odometry_problem
            'obstacles': lambda msg, _: recorded.obstacles_problem(msg)}
 
 
+def _deserialized(reader, conn, raw: bytes, what: str, vehicle: Optional[str], last_odometry: dict):
+    """The message of ``raw``. A vehicle's odometry and ground truth are the same bytes under ideal
+    navigation (the simulator sends one buffer on both): the second is not deserialized again."""
+    if what not in ('odom', 'truth'):
+        return reader.deserialize(raw, conn.msgtype)
+    last = last_odometry.get(vehicle)
+    if last is not None and last[0] == raw:
+        return last[1]
+    msg = reader.deserialize(raw, conn.msgtype)
+    last_odometry[vehicle] = (raw, msg)
+    return msg
+
+
 def _accepted(reader, conn, raw, what: str, vehicle: Optional[str], timeline: recorded.Timeline,
-              rejections: recorded.Rejections):
+              rejections: recorded.Rejections, last_odometry: dict):
     """The deserialized message if the nodes would accept it, on the simulator's timeline; else None
     (counted in ``rejections``)."""
     try:
-        msg = reader.deserialize(raw, conn.msgtype)
+        msg = _deserialized(reader, conn, raw, what, vehicle, last_odometry)
     except Exception as err:  # noqa: BLE001 - bytes that are not a message of the type
         rejections.add(conn.topic, f'not a well-formed {conn.msgtype}: {type(err).__name__}')
         return None

@@ -37,10 +37,10 @@ def _xyz(v) -> np.ndarray:
 
 def read_scene(bag_dir, t_s: Optional[float] = None) -> dict:
     """The messages a viewer would hold at sim time t_s (default: the end) of a sim-time or wall-time bag."""
-    from rosbags.highlevel import AnyReader
+    from fleet_analysis.bag_reader import BagReader
     t_ns = None if t_s is None else int(round(t_s * NS))
     static, tf, markers, path = {}, {}, None, None
-    with AnyReader([Path(bag_dir)]) as reader:
+    with BagReader(bag_dir) as reader:
         for conn, _, raw in reader.messages():
             if conn.topic not in ('/tf', '/tf_static', '/fleet/markers', '/fleet/path'):
                 continue
