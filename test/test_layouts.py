@@ -82,6 +82,15 @@ def test_the_single_layout_delivers_in_process_unless_told_not_to(runs, name, in
     assert handed_over >= 600 * 3 * 3, line
 
 
+def test_the_container_says_how_long_destroying_its_nodes_took(runs):
+    """The wait at a large mission's end (Fast DDS's teardown) is explained in the log: the
+    recorder and the five nodes of the paper mission (simulator, supervisor, three controllers)."""
+    log = (runs['single'] / 'logs' / 'fleet_container.log').read_text()
+    line = next((line for line in log.splitlines() if 'nodes destroyed in' in line), None)
+    assert line is not None and line.startswith('fleet_container: 6 nodes destroyed in '), log[-2000:]
+    assert float(line.split(' in ')[1].rstrip(' s')) >= 0.0
+
+
 def test_each_layout_runs_the_processes_it_names(runs):
     processes = {name: set(json.loads((out / 'mission.json').read_text())['node_exit_codes'])
                  for name, out in runs.items()}

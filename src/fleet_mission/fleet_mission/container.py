@@ -34,6 +34,7 @@ import argparse
 import importlib
 import signal
 import sys
+import time
 from pathlib import Path
 from typing import Any, Dict, List, Mapping, Optional, Sequence, Tuple
 
@@ -166,12 +167,16 @@ def create_nodes(manifest: Mapping[str, Any], bus=None) -> Tuple[List[Any], Any,
 def destroy(nodes: Sequence[Any], recorder, live) -> None:
     """Destroy the recorder first (it closes its bag), then the nodes, then the live view. Nothing
     spins any more, so the recorder would take nothing from the nodes' end; and destroying 200
-    nodes takes ~14 s on 2 cores (Fast DDS unpairs every endpoint), as long as fleet_mission
-    waits for the container before SIGKILL: the bag must be closed before that."""
+    nodes takes 20-30 s on 2 cores (Fast DDS scans the process's endpoints for each one it
+    removes), about as long as fleet_mission waits for the container before SIGKILL: the bag
+    must be closed before that. The time is printed: the wait at the end is explained."""
+    started = time.monotonic()
     if recorder is not None:
         recorder.destroy_node()
     for node in nodes:
         node.destroy_node()
+    print(f'fleet_container: {len(nodes) + (recorder is not None)} nodes destroyed in '
+          f'{time.monotonic() - started:.1f} s', flush=True)
     if live is not None:
         live.close()
 

@@ -558,11 +558,13 @@ class MissionRun:
 
     def _recorder_stop_timeout_s(self) -> float:
         """How long the recorder's process may take to stop after SIGINT. The container of the single
-        layout closes its bag first and then destroys every node, which takes ~70 ms a vehicle on 2
-        cores (Fast DDS unpairs each endpoint from every other one of the process): 14 s for 200."""
+        layout closes its bag first and then destroys every node; each endpoint costs in proportion
+        to those still there (Fast DDS scans them), so 200 vehicles took 25 s on 2 cores
+        (2026-12-18: the recorder's node 6.6 s, the other 202 nodes 18.5 s). 0.3 s a vehicle
+        leaves room for a VM twice as slow; a healthy container exits long before."""
         if self.layout != 'single':
             return 10.0
-        return 10.0 + 0.15 * len(self.scenario.vehicle_names)
+        return 10.0 + 0.3 * len(self.scenario.vehicle_names)
 
     # ---------------------------------------------------------------- stop
     def stop(self) -> MissionOutcome:
