@@ -641,9 +641,7 @@ def closest_pair_series(data: MissionData, use_hand: bool = True, chunk: int = 3
     """(t, d): the smallest distance between two vehicles at each stamp of any vehicle (every
     vehicle aligned to it, as pair_distances aligns a pair), for fleets too large to draw each pair;
     stamps with fewer than two vehicles are left out. Stamps are taken ``chunk`` at a time."""
-    series = [(v.hand_t, v.hand_position) if use_hand else (v.t, v.position)
-              for v in (data.vehicle[name] for name in data.vehicles)]
-    series = [(t, p) for t, p in series if len(t)]
+    series = [(t, p) for _, t, p in _positions(data, use_hand)]
     if len(series) < 2:
         return np.zeros(0), np.zeros(0)
     t_ref = np.unique(np.concatenate([t for t, _ in series]))
@@ -668,11 +666,7 @@ def obstacle_clearances(data: MissionData, use_hand: bool
                         ) -> Dict[Tuple[str, str], Tuple[np.ndarray, np.ndarray]]:
     """{(vehicle, obstacle): (t, clearance)}: horizontal distance to the axis minus the radius."""
     result = {}
-    for name in data.vehicles:
-        v = data.vehicle[name]
-        t, p = (v.hand_t, v.hand_position) if use_hand else (v.t, v.position)
-        if not len(t):
-            continue
+    for name, t, p in _positions(data, use_hand):
         for oid, obstacle in data.obstacles.items():
             centre = obstacle.position_at(t)
             horizontal = np.hypot(p[:, 0] - centre[:, 0], p[:, 1] - centre[:, 1])
